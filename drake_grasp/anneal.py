@@ -1,0 +1,346 @@
+"""Simulated annealing over a box (paper §5.2.4, Table 2), independent of Drake.
+
+The paper ran GSL's ``gsl_siman_solve`` with the parameters of Table 2. This module
+reproduces that algorithm on a box domain, with the following reading of Table 2 onto GSL's
+``gsl_siman_params_t`` (GSL's own parameter names in capitals):
+
+==============================================  =====  ==========================================
+Table 2                                         value  here / GSL
+==============================================  =====  ==========================================
+Maximum number of iterations                    70     ``iterations``: temperature levels; GSL
+                                                       counts one ``n_iter`` per level, prints one
+                                                       line per level (the paper's plots), and
+                                                       stops at T < T_MIN; we stop after
+                                                       ``iterations`` levels, i.e. T_MIN =
+                                                       T_INITIAL / MU_T**iterations.
+Maximum trying points before stepping           15     ``tries_per_step`` = N_TRIES. Unused by
+                                                       ``gsl_siman_solve`` (GSL reads it only in
+                                                       ``gsl_siman_solve_many``): used here only
+                                                       with ``variant="many"``.
+Maximum number of iterations for each T         5      ``iters_per_temperature`` = ITERS_FIXED_T:
+                                                       Metropolis moves per level.
+Damping factor for temperature                  1.01   ``damping`` = MU_T: T ← T / MU_T per level.
+Boltzmann constant                              1.0    ``boltzmann`` = K: accept an uphill move
+                                                       with probability exp(-ΔE / (K T)).
+(not given)                                     —      ``initial_temperature`` = T_INITIAL and
+                                                       ``step_size`` = STEP_SIZE: our choices.
+==============================================  =====  ==========================================
+
+So the default run makes 1 + 70 × 5 = 351 cost evaluations. This agrees with Table 3: its
+936–5374 tested grasps per run are 2.7–15 grasps per evaluation, each evaluation (Algorithm 2)
+testing several grasps in its back-off loop; the alternative 70 × 5 × 15 = 5250 evaluations
+would leave less than one tested grasp per evaluation on most objects. Note that 70 levels of
+damping 1.01 only halve the temperature (1.01**70 ≈ 2.0): at these settings the search is
+close to a fixed-temperature Metropolis walk, and T_INITIAL sets how readily it climbs.
+
+``variant="many"`` is GSL's ``gsl_siman_solve_many``: at each level draw ``tries_per_step - 1``
+neighbours of the current point and move to one of them or stay, with probabilities ∝
+exp(-(E_i - E) / (K T)) (the "biased die"); ``iters_per_temperature`` is then unused, as in GSL.
+
+**Differences from GSL.**
+
+- Costs may be +∞ (for the planner: no force-closure grasp). Metropolis with ΔE = ∞ - ∞ is
+  taken as ΔE = 0 (an equal-cost move, always accepted), so the search random-walks through the
+  infeasible region until it finds a finite cost; GSL would compute exp(NaN) and stay put.
+  A finite → ∞ move is never accepted, ∞ → finite always.
+- The best point is replaced only by a strictly lower cost (GSL replaces on ties); the first
+  best seen is kept.
+- A NaN cost is an error (:class:`~drake_grasp.errors.InputError`), never silently a number.
+- ``should_stop()`` (checked before every evaluation) or a ``KeyboardInterrupt`` raised by the
+  cost ends the search early; the interrupted evaluation is discarded and the best point so
+  far returned, with ``stopped_early=True``.
+
+**Neighbours** (GSL's user-supplied ``take_step``): every coordinate moves by a uniform step in
+±``step_size`` × (upper - lower); periodic coordinates wrap around, the others are reflected at
+the bounds, so every proposal is inside the box. The initial point, if not given, is uniform
+in the box.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from drake_grasp.errors import InputError
+
+VARIANTS = ("solve", "many")
+
+
+@dataclass(frozen=True)
+class AnnealingParams:
+    """Simulated-annealing parameters; defaults from the paper's Table 2 where it gives them.
+
+    Attributes:
+        iterations: temperature levels (Table 2: 70).
+        tries_per_step: N_TRIES, candidates per step with ``variant="many"`` (Table 2: 15).
+        iters_per_temperature: ITERS_FIXED_T, Metropolis moves per level (Table 2: 5).
+        damping: MU_T, T is divided by it after each level (Table 2: 1.01).
+        boltzmann: K in exp(-ΔE / (K T)) (Table 2: 1.0).
+        initial_temperature: T_INITIAL [cost units]; not in the paper. 0.1 accepts a Q_LP
+            increase of 0.1 (a typical gap between acceptable grasps, Table 3) with p ≈ 0.37.
+        step_size: STEP_SIZE, the largest step as a fraction of each coordinate's range; not in
+            the paper.
+        variant: "solve" (``gsl_siman_solve``, the paper's) or "many" (``gsl_siman_solve_many``).
+    """
+
+    iterations: int = 70
+    tries_per_step: int = 15
+    iters_per_temperature: int = 5
+    damping: float = 1.01
+    boltzmann: float = 1.0
+    initial_temperature: float = 0.1
+    step_size: float = 0.1
+    variant: str = "solve"
+
+    def validate(self) -> None:
+        """Raises InputError naming the first invalid parameter."""
+        for name in ("iterations", "tries_per_step", "iters_per_temperature"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise InputError(f"{name} must be an integer ≥ 1, got {value!r}")
+        if self.tries_per_step < 2 and self.variant == "many":
+            raise InputError(f"tries_per_step must be ≥ 2 with variant='many', "
+                             f"got {self.tries_per_step!r}")
+        for name, low in (("damping", 1.0), ("boltzmann", 0.0), ("initial_temperature", 0.0),
+                          ("step_size", 0.0)):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= low:
+                raise InputError(f"{name} must be a finite number > {low:g}, got {value!r}")
+        if self.damping < 1.0:
+            raise InputError(f"damping must be ≥ 1, got {self.damping!r}")
+        if self.variant not in VARIANTS:
+            raise InputError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+
+    @property
+    def evaluations_per_iteration(self) -> int:
+        """Cost evaluations per temperature level."""
+        return self.iters_per_temperature if self.variant == "solve" else self.tries_per_step - 1
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """The state after one temperature level.
+
+    Attributes:
+        iteration: 1-based level number.
+        temperature: T used in this level.
+        best_cost: lowest cost seen so far (inf while none is finite).
+        current_cost: cost of the current point at the end of the level.
+        evaluations: cost evaluations so far, including the initial point.
+        accepted: moves accepted during this level.
+    """
+
+    iteration: int
+    temperature: float
+    best_cost: float
+    current_cost: float
+    evaluations: int
+    accepted: int
+
+
+@dataclass(frozen=True)
+class AnnealingResult:
+    """Outcome of :func:`anneal`.
+
+    Attributes:
+        best_x: (d,) point of lowest cost seen (x0 if none was finite or nothing ran).
+        best_cost: its cost (inf if no finite cost was seen).
+        current_x: (d,) the walk's final point; current_cost its cost.
+        initial_cost: the cost of x0 (inf if stopped before evaluating it).
+        history: one record per temperature level (the last may be partial if stopped early).
+        evaluations: number of completed cost evaluations.
+        stopped_early: True if should_stop() or a KeyboardInterrupt ended the search.
+    """
+
+    best_x: np.ndarray
+    best_cost: float
+    current_x: np.ndarray
+    current_cost: float
+    initial_cost: float
+    history: tuple[IterationRecord, ...]
+    evaluations: int
+    stopped_early: bool
+
+
+class _Stop(Exception):
+    """Internal: the search was asked to stop."""
+
+
+def propose(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, periodic: np.ndarray,
+            step_size: float, rng: np.random.Generator) -> np.ndarray:
+    """A random neighbour of x inside the box (the ``take_step`` of the module docstring).
+
+    Args:
+        x, lower, upper: (d,) point and bounds.
+        periodic: (d,) bool, coordinates that wrap around (period upper - lower).
+        step_size: largest step as a fraction of each coordinate's range.
+        rng: the random generator.
+    """
+    width = upper - lower
+    y = x + rng.uniform(-1.0, 1.0, size=x.shape) * step_size * width
+    return _into_box(y, lower, upper, periodic)
+
+
+def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Generator,
+           params: AnnealingParams = AnnealingParams(), *, periodic=None, x0=None,
+           callback: Callable[[IterationRecord], None] | None = None,
+           should_stop: Callable[[], bool] | None = None) -> AnnealingResult:
+    """Minimizes ``cost`` over the box [lower, upper] by simulated annealing.
+
+    Args:
+        cost: maps a (d,) point to a float; +inf marks an infeasible point.
+        lower, upper: (d,) finite bounds, lower ≤ upper.
+        rng: the only source of randomness; the same generator state gives the same result.
+        params: see :class:`AnnealingParams`.
+        periodic: (d,) bool mask of wrapping coordinates; default none.
+        x0: (d,) start inside the box; default uniform in the box.
+        callback: called with each :class:`IterationRecord` after its level.
+        should_stop: polled before each evaluation; True ends the search.
+
+    Returns:
+        An :class:`AnnealingResult`; its ``best_cost`` is the minimum of all evaluated costs.
+    """
+    params.validate()
+    lower, upper, periodic, x = _check_box(lower, upper, periodic, x0, rng)
+    k_b = params.boltzmann
+    evaluations = 0
+
+    def evaluate(point: np.ndarray) -> float:
+        nonlocal evaluations
+        if should_stop is not None and should_stop():
+            raise _Stop
+        value = float(cost(point.copy()))
+        if math.isnan(value):
+            raise InputError(f"cost returned NaN at x = {point.tolist()}")
+        evaluations += 1
+        return value
+
+    best_x, best_cost = x.copy(), math.inf
+    current_cost = initial_cost = math.inf
+    history: list[IterationRecord] = []
+    stopped = False
+    level, temperature, accepted = 0, params.initial_temperature, 0
+
+    def consider(point: np.ndarray, value: float) -> None:
+        nonlocal best_x, best_cost
+        if value < best_cost:
+            best_x, best_cost = point.copy(), value
+
+    try:
+        current_cost = initial_cost = evaluate(x)
+        consider(x, current_cost)
+        for level in range(1, params.iterations + 1):
+            accepted = 0
+            if params.variant == "solve":
+                for _ in range(params.iters_per_temperature):
+                    candidate = propose(x, lower, upper, periodic, params.step_size, rng)
+                    value = evaluate(candidate)
+                    consider(candidate, value)
+                    if _metropolis_accepts(current_cost, value, k_b * temperature, rng):
+                        x, current_cost = candidate, value
+                        accepted += 1
+            else:
+                candidates, values = [], []
+                for _ in range(params.tries_per_step - 1):
+                    candidate = propose(x, lower, upper, periodic, params.step_size, rng)
+                    value = evaluate(candidate)
+                    consider(candidate, value)
+                    candidates.append(candidate)
+                    values.append(value)
+                choice = _biased_die(values + [current_cost], k_b * temperature, rng)
+                if choice < len(candidates):
+                    x, current_cost = candidates[choice], values[choice]
+                    accepted = 1
+            _record(history, callback, level, temperature, best_cost, current_cost,
+                    evaluations, accepted)
+            temperature /= params.damping
+    except (_Stop, KeyboardInterrupt):
+        stopped = True
+        partial = level > 0 and (not history or history[-1].iteration != level)
+        if partial:
+            _record(history, None, level, temperature, best_cost, current_cost, evaluations,
+                    accepted)
+    return AnnealingResult(best_x=best_x, best_cost=best_cost, current_x=x.copy(),
+                           current_cost=current_cost, initial_cost=initial_cost,
+                           history=tuple(history), evaluations=evaluations,
+                           stopped_early=stopped)
+
+
+def _record(history, callback, level, temperature, best_cost, current_cost, evaluations,
+            accepted) -> None:
+    record = IterationRecord(iteration=level, temperature=temperature, best_cost=best_cost,
+                             current_cost=current_cost, evaluations=evaluations,
+                             accepted=accepted)
+    history.append(record)
+    if callback is not None:
+        callback(record)
+
+
+def _metropolis_accepts(current: float, new: float, kt: float, rng: np.random.Generator) -> bool:
+    """GSL's rule: downhill always; uphill with probability exp(-ΔE/kT); ∞ - ∞ counts as 0."""
+    if new < current:
+        return True
+    delta = 0.0 if new == current else new - current  # also ∞ == ∞
+    return bool(rng.uniform() < math.exp(-delta / kt))
+
+
+def _biased_die(values: list[float], kt: float, rng: np.random.Generator) -> int:
+    """Index drawn with probability ∝ exp(-E_i / kT) (GSL's solve_many), stable for ±∞."""
+    energies = np.asarray(values, dtype=float)
+    finite = np.isfinite(energies)
+    if not finite.any():
+        weights = np.ones_like(energies)
+    else:
+        weights = np.zeros_like(energies)
+        weights[finite] = np.exp(-(energies[finite] - energies[finite].min()) / kt)
+    cumulative = np.cumsum(weights)
+    return int(np.searchsorted(cumulative, rng.uniform() * cumulative[-1], side="right"))
+
+
+def _into_box(y: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              periodic: np.ndarray) -> np.ndarray:
+    width = upper - lower
+    out = y.copy()
+    positive = width > 0
+    wrap = periodic & positive
+    out[wrap] = lower[wrap] + np.mod(y[wrap] - lower[wrap], width[wrap])
+    reflect = ~periodic & positive
+    phase = np.mod(y[reflect] - lower[reflect], 2.0 * width[reflect])
+    out[reflect] = lower[reflect] + np.where(phase > width[reflect],
+                                             2.0 * width[reflect] - phase, phase)
+    out[~positive] = lower[~positive]
+    return np.clip(out, lower, upper)  # guards the last ulp of np.mod
+
+
+def _check_box(lower, upper, periodic, x0, rng):
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:
+        raise InputError(f"lower and upper must be (d,) arrays of one shape, got "
+                         f"{lower.shape} and {upper.shape}")
+    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        raise InputError(f"bounds must be finite, got lower={lower.tolist()} "
+                         f"upper={upper.tolist()}")
+    if np.any(upper < lower):
+        raise InputError(f"need lower ≤ upper, got lower={lower.tolist()} "
+                         f"upper={upper.tolist()}")
+    periodic = (np.zeros(lower.shape, dtype=bool) if periodic is None
+                else np.asarray(periodic, dtype=bool))
+    if periodic.shape != lower.shape:
+        raise InputError(f"periodic must have shape {lower.shape}, got {periodic.shape}")
+    if x0 is None:
+        x = rng.uniform(lower, upper)
+    else:
+        x = np.asarray(x0, dtype=float)
+        if x.shape != lower.shape or not np.all(np.isfinite(x)):
+            raise InputError(f"x0 must be a finite {lower.shape} array, got {x0!r}")
+        if np.any(x < lower) or np.any(x > upper):
+            raise InputError(f"x0 must lie in the bounds, got {x.tolist()}")
+        x = x.copy()
+    return lower, upper, periodic, x
