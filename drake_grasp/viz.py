@@ -1,0 +1,508 @@
+"""Meshcat drawing of grasps: object, environment, hand, contacts, friction cones, central axes.
+
+Everything is drawn in the object frame O, which is Meshcat's world frame (the object sits at
+the origin, its centre of mass at O). Paths live under ``/drake_grasp``:
+
+- ``object``, ``environment/<i>``: the meshes of :class:`~drake_grasp.objects.GraspObject`;
+- ``hand/<frame>``: the hand's illustration geometry, taken from the scene's SceneGraph and posed
+  from the plant (one Meshcat path per SceneGraph frame, so a grasp is a few ``SetTransform``);
+- ``contacts/points``, ``contacts/normals``, ``contacts/cones``: contact points, inward normals
+  and the linearized m-sided friction cones of eq. (2);
+- ``axes``: central axes of the grasp wrench (eq. 7) for forces sampled inside the cones (§3.2);
+- ``tried``, ``best``: the hands of a recorded search (:class:`SearchRecorder`).
+
+A viewer works with a live server (``start_meshcat()`` prints nothing; the CLI prints the URL)
+and with a headless one in tests; :meth:`GraspViewer.write_html` writes a self-contained page
+(three.js, the meshes and the replay embedded) that opens offline.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Convex, Cylinder, Mesh, Meshcat, Rgba, Role, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+from scipy.optimize import linprog
+
+from drake_grasp.contacts import central_axis, friction_cone_edges, primitive_wrenches
+from drake_grasp.errors import InputError
+
+log = logging.getLogger("drake_grasp")
+
+PREFIX = "/drake_grasp"
+OBJECT_RGBA = Rgba(0.72, 0.76, 0.84, 1.0)
+ENVIRONMENT_RGBA = Rgba(0.62, 0.52, 0.42, 1.0)
+CONTACT_RGBA = Rgba(0.85, 0.1, 0.1, 1.0)
+NORMAL_RGBA = Rgba(0.1, 0.2, 0.9, 1.0)
+CONE_RGBA = Rgba(1.0, 0.55, 0.0, 0.45)
+AXIS_RGBA = Rgba(0.0, 0.6, 0.2, 1.0)
+TRIED_RGBA = Rgba(0.3, 0.6, 1.0, 0.3)
+
+
+def start_meshcat(port: int | None = None) -> Meshcat:
+    """Starts a Meshcat server on localhost and logs its URL.
+
+    Args:
+        port: TCP port; None takes the first free one in Drake's range 7000-7999, 0 an
+            ephemeral one.
+
+    Returns:
+        The server; ``meshcat.web_url()`` is the page to open.
+    """
+    meshcat = Meshcat() if port is None else Meshcat(port)
+    log.info("Meshcat serving at %s", meshcat.web_url())
+    return meshcat
+
+
+def _points(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1 and arr.size == 3:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3 or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be a finite (n, 3) array, got shape {np.shape(value)}; "
+                         "pass one row per contact in the object frame [m]")
+    return arr
+
+
+def _contacts(points, normals) -> tuple[np.ndarray, np.ndarray]:
+    p, n = _points(points, "points"), _points(normals, "normals")
+    if p.shape != n.shape:
+        raise InputError(f"points {p.shape} and normals {n.shape} differ in shape; "
+                         "pass one inward normal per contact point")
+    return p, n
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _cols(a: np.ndarray) -> np.ndarray:
+    """(k, 3) rows -> the (3, k) Fortran-ordered columns Meshcat wants."""
+    return np.asfortranarray(np.asarray(a, dtype=float).T)
+
+
+@dataclass(frozen=True)
+class CentralAxes:
+    """Sampled central axes of grasp wrenches (eq. 7).
+
+    Attributes:
+        points: (k, 3) [m] the point I of each axis (the point on it nearest to the
+            reference point).
+        directions: (k, 3) unit directions of the resultant forces f_g.
+        pitch_torques: (k, 3) [N m] the torque about each axis, eq. (8).
+        wrenches: (k, 6) the sampled grasp wrenches [f_g; t_g/O] (eq. 5, torque about O).
+    """
+
+    points: np.ndarray
+    directions: np.ndarray
+    pitch_torques: np.ndarray
+    wrenches: np.ndarray
+
+
+def sample_central_axes(points, normals, mu: float, edges: int = 8, *,
+                        rng: np.random.Generator, samples: int = 200) -> CentralAxes:
+    """Central axes of random grasp wrenches, as in §3.2 (Fig. 2 before selection).
+
+    Each sample draws, for every contact, a random amplitude and a random orientation inside
+    its linearized cone (eq. 2: ``a_ij = u_i * v_ij`` with ``u_i, v_ij ~ U(0, 1)``), sums the
+    primitive wrenches (eq. 5, torques about O, unnormalized) and takes the axis of eq. (7).
+
+    Args:
+        points: (n, 3) [m] contact points in O. normals: (n, 3) inward unit normals.
+        mu: friction coefficient. edges: m, sides of the linearized cones.
+        rng: random generator. samples: number of wrenches k.
+
+    Returns:
+        The k axes (samples with f_g = 0, of zero measure, are dropped).
+    """
+    p, n = _contacts(points, normals)
+    W = primitive_wrenches(p, _unit(n), mu, edges).reshape(len(p), edges, 6)
+    a = rng.random((samples, len(p), 1)) * rng.random((samples, len(p), edges))
+    wrenches = np.einsum("sij,ijk->sk", a, W)
+    wrenches = wrenches[np.linalg.norm(wrenches[:, :3], axis=1) > 1e-12]
+    axes = [central_axis(w) for w in wrenches]
+    return CentralAxes(np.array([ax.point for ax in axes]).reshape(-1, 3),
+                       np.array([ax.direction for ax in axes]).reshape(-1, 3),
+                       np.array([ax.pitch_torque for ax in axes]).reshape(-1, 3),
+                       wrenches.reshape(-1, 6))
+
+
+def sample_axes_through(points, normals, mu: float, edges: int = 8, *,
+                        rng: np.random.Generator, samples: int = 200,
+                        point=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Directions of the central axes through ``point`` with zero torque (class Δ*, Fig. 2).
+
+    Fig. 2 shows "the central axes that pass through the origin o". Random forces (as in
+    :func:`sample_central_axes`) give such an axis with probability zero, so we sample the set
+    itself: the resultants f_g = F a of the combinations a >= 0 whose moment about ``point``
+    vanishes (T a = 0), a convex cone (the paper's Δ*, §4.1). Its extreme directions come from
+    LPs max d·F a over {a >= 0, T a = 0, sum a = 1} for random unit d; the rest of the samples
+    are random convex combinations of these. A grasp in force closure gives directions that
+    positively span R^3 (§3.2, Prop. 2 (i)).
+
+    Args:
+        points, normals, mu, edges, rng, samples: as in :func:`sample_central_axes`.
+        point: (3,) [m] the reference point (o in Fig. 2, c_1 in §4.3).
+
+    Returns:
+        (k, 3) unit directions, k <= samples; (0, 3) when no nonzero force has zero moment
+        about ``point``.
+    """
+    p, n = _contacts(points, normals)
+    W = primitive_wrenches(p - _points(point, "point")[0], _unit(n), mu, edges)  # (n*m, 6)
+    F, T = W[:, :3].T, W[:, 3:].T
+    k = W.shape[0]
+    A_eq = np.vstack([T, np.ones((1, k))])
+    b_eq = np.r_[np.zeros(3), 1.0]
+    vertices = []
+    for d in _unit(rng.normal(size=(min(samples, 48), 3))):
+        res = linprog(-(d @ F), A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs")
+        if res.status == 0:
+            vertices.append(res.x)
+        elif res.status == 2:  # infeasible: no zero-moment combination at all
+            return np.zeros((0, 3))
+    if not vertices:
+        return np.zeros((0, 3))
+    V = np.array(vertices)
+    mix = rng.dirichlet(np.full(len(V), 0.3), size=max(samples - len(V), 0))
+    f = np.vstack([V, mix @ V]) @ F.T
+    f = f[np.linalg.norm(f, axis=1) > 1e-9 * max(1.0, np.abs(F).max())]
+    return _unit(f) if len(f) else np.zeros((0, 3))
+
+
+class GraspViewer:
+    """Draws objects, grasps and wrench geometry in one Meshcat scene (frame O = world).
+
+    Args:
+        meshcat: a server, e.g. ``Meshcat()`` (headless until a browser connects); None
+            starts one with :func:`start_meshcat`.
+        scale: [m] characteristic length for markers (contact spheres, normal and cone
+            lengths); :meth:`show_object` sets it to the object's radius.
+    """
+
+    def __init__(self, meshcat: Meshcat | None = None, *, scale: float = 0.05):
+        self.meshcat = meshcat if meshcat is not None else start_meshcat()
+        self.scale = float(scale)
+        self._hands: dict[str, list[tuple[object, str]]] = {}  # path -> [(FrameId, path)]
+
+    def path(self, name: str) -> str:
+        """The Meshcat path of ``name`` under ``/drake_grasp``."""
+        return f"{PREFIX}/{name.strip('/')}"
+
+    def delete(self, name: str = "") -> None:
+        """Removes ``name`` (everything of ours when empty) from the scene."""
+        self.meshcat.Delete(self.path(name) if name else PREFIX)
+        self._hands = {k: v for k, v in self._hands.items() if name and not k.startswith(name)}
+
+    def set_visible(self, name: str, visible: bool) -> None:
+        self.meshcat.SetProperty(self.path(name), "visible", bool(visible))
+
+    # ---- object and environment -------------------------------------------------------
+    def _mesh(self, name: str, mesh, rgba: Rgba) -> None:
+        self.meshcat.SetTriangleMesh(self.path(name), _cols(mesh.vertices),
+                                     np.asfortranarray(np.asarray(mesh.faces, np.int32).T), rgba)
+
+    def show_object(self, obj, *, rgba: Rgba = OBJECT_RGBA, camera: bool = True) -> None:
+        """Draws a GraspObject's mesh at O, sets the marker scale, and aims the camera at it."""
+        self._mesh("object", obj.mesh, rgba)
+        self.scale = float(obj.radius)
+        if camera:
+            self.look_at(np.zeros(3), self.scale)
+
+    def look_at(self, target, radius: float, *, tidy: bool = True) -> None:
+        """Aims the camera at a ball (target (3,) [m], radius [m]) from the front-right-above.
+
+        ``tidy`` hides Meshcat's 10 m grid and world axes, out of scale for hand-sized scenes.
+        """
+        target = np.asarray(target, float)
+        self.meshcat.SetCameraPose(target + radius * np.array([1.7, -2.4, 1.4]), target)
+        if tidy:
+            self.meshcat.SetProperty("/Grid", "visible", False)
+            self.meshcat.SetProperty("/Axes", "visible", False)
+
+    def show_environment(self, environment, *, rgba: Rgba = ENVIRONMENT_RGBA) -> None:
+        """Draws obstacles (GraspObjects whose meshes are already in frame O)."""
+        self.meshcat.Delete(self.path("environment"))
+        for i, env in enumerate(environment):
+            self._mesh(f"environment/{i}", env.mesh, rgba)
+
+    # ---- contacts -----------------------------------------------------------------------
+    def show_contacts(self, points, normals, *, mu: float | None = None, edges: int = 8,
+                      name: str = "contacts", radius: float | None = None) -> None:
+        """Draws contact points, their inward normals and (if ``mu`` is given) their cones.
+
+        Args:
+            points: (n, 3) [m] contact points in O. normals: (n, 3) inward normals.
+            mu: friction coefficient, or None to draw no cones. edges: m.
+            name: path under /drake_grasp. radius: [m] of the contact spheres.
+        """
+        p, n = _contacts(points, normals)
+        self.meshcat.Delete(self.path(name))
+        r = 0.04 * self.scale if radius is None else radius
+        for i, p_OC in enumerate(p):
+            self.meshcat.SetObject(self.path(f"{name}/points/{i}"), Sphere(r), CONTACT_RGBA)
+            self.meshcat.SetTransform(self.path(f"{name}/points/{i}"), RigidTransform(p_OC))
+        self.show_normals(p, n, name=f"{name}/normals")
+        if mu is not None:
+            self.show_friction_cones(p, n, mu, edges, name=f"{name}/cones")
+
+    def show_normals(self, points, normals, *, length: float | None = None,
+                     name: str = "contacts/normals") -> None:
+        """Draws each inward normal as a thin rod ending at its contact (the finger's push).
+
+        Rods, not lines: WebGL draws lines one pixel wide whatever the requested width.
+        """
+        p, n = _contacts(points, normals)
+        length = 0.5 * self.scale if length is None else length
+        self.meshcat.Delete(self.path(name))
+        rod = Cylinder(0.012 * self.scale, length)
+        for i, (p_OC, n_OC) in enumerate(zip(p, _unit(n))):
+            path = self.path(f"{name}/{i}")
+            self.meshcat.SetObject(path, rod, NORMAL_RGBA)
+            # the cylinder's axis is its z: align z with n and centre the rod at p - n L / 2
+            X = RigidTransform(RotationMatrix.MakeFromOneVector(n_OC, 2), p_OC - 0.5 * length * n_OC)
+            self.meshcat.SetTransform(path, X)
+
+    def show_friction_cones(self, points, normals, mu: float, edges: int = 8, *,
+                            height: float | None = None, inward: bool = False,
+                            name: str = "contacts/cones") -> None:
+        """Draws the linearized cones of eq. (2) as semi-transparent m-sided pyramids.
+
+        The apex is the contact point and the side edges are the cone edges v_ij, scaled so
+        that their normal component is ``height``. The forces lie in the inward cone; by
+        default (``inward=False``) its mirror image -v_ij is drawn instead, outside the object
+        where the finger is (GraspIt!'s convention): the same lines of action, but visible.
+
+        Args:
+            points: (n, 3) [m]. normals: (n, 3) inward normals. mu: friction coefficient.
+            edges: m. height: [m] cone height. inward: draw inside the object.
+        """
+        p, n = _contacts(points, normals)
+        height = 0.35 * self.scale if height is None else height
+        v = friction_cone_edges(_unit(n), mu, edges)  # (n, m, 3), v·z = 1
+        tips = p[:, None, :] + (height if inward else -height) * v
+        verts = np.concatenate([p[:, None, :], tips], axis=1).reshape(-1, 3)
+        j = np.arange(edges)
+        fan = np.stack([np.zeros(edges, int), 1 + j, 1 + (j + 1) % edges], axis=1)
+        faces = (fan[None] + (edges + 1) * np.arange(len(p))[:, None, None]).reshape(-1, 3)
+        self.meshcat.SetTriangleMesh(self.path(name), _cols(verts),
+                                     np.asfortranarray(faces.T.astype(np.int32)), CONE_RGBA)
+        self.meshcat.SetTriangleMesh(self.path(name + "_edges"), _cols(verts),
+                                     np.asfortranarray(faces.T.astype(np.int32)),
+                                     Rgba(0.8, 0.35, 0.0, 1.0), wireframe=True)
+
+    def show_central_axes(self, points, normals, mu: float, edges: int = 8, *,
+                          rng: np.random.Generator, samples: int = 100,
+                          through=None, length: float | None = None,
+                          name: str = "axes") -> np.ndarray | CentralAxes:
+        """Draws central axes of grasp wrenches for forces sampled inside the cones (§3.2).
+
+        Args:
+            points, normals, mu, edges: the contacts, as in :meth:`show_friction_cones`.
+            rng: random generator. samples: number of axes.
+            through: None draws every sampled axis as a segment of eq. (7) centred at its
+                point I; a point (3,) [m] draws Fig. 2 instead, the zero-torque axes through
+                that point as rays from it (:func:`sample_axes_through`).
+            length: [m] half-length of a segment / length of a ray.
+            name: path under /drake_grasp.
+
+        Returns:
+            The sampled :class:`CentralAxes`, or the (k, 3) ray directions when ``through``.
+        """
+        length = 1.5 * self.scale if length is None else length
+        self.meshcat.Delete(self.path(name))
+        if through is None:
+            axes = sample_central_axes(points, normals, mu, edges, rng=rng, samples=samples)
+            start, end = axes.points - length * axes.directions, axes.points + length * axes.directions
+        else:
+            axes = sample_axes_through(points, normals, mu, edges, rng=rng, samples=samples,
+                                       point=through)
+            start = np.broadcast_to(_points(through, "through"), axes.shape)
+            end = start + length * axes
+        if len(start):
+            self.meshcat.SetLineSegments(self.path(name), _cols(start), _cols(end), 2.0, AXIS_RGBA)
+        return axes
+
+    # ---- the hand -----------------------------------------------------------------------
+    def _add_hand(self, scene, name: str, rgba: Rgba | None) -> list[tuple[object, str]]:
+        """SetObject's each illustration geometry of the hand once, under name/<frame>."""
+        inspector = scene.scene_graph.model_inspector()
+        plant = scene.plant
+        frames = []
+        for body in _hand_bodies(scene):
+            frame_id = plant.GetBodyFrameIdIfExists(body.index())
+            if frame_id is None:
+                continue
+            gids = inspector.GetGeometries(frame_id, Role.kIllustration)
+            if not gids:
+                continue
+            frame_path = self.path(f"{name}/{body.name()}")
+            for k, gid in enumerate(gids):
+                color = rgba or inspector.GetIllustrationProperties(gid).GetPropertyOrDefault(
+                    "phong", "diffuse", Rgba(0.35, 0.35, 0.38, 1.0))
+                geo_path = f"{frame_path}/{k}"
+                _set_shape(self.meshcat, geo_path, inspector.GetShape(gid), color)
+                self.meshcat.SetTransform(geo_path, inspector.GetPoseInFrame(gid))
+            frames.append((body, frame_path))
+        self._hands[name] = frames
+        return frames
+
+    def show_hand(self, scene, X_OH, posture, *, name: str = "hand", rgba: Rgba | None = None,
+                  time: float | None = None) -> None:
+        """Draws the hand's real geometry (from the plant) at palm pose X_OH and a posture.
+
+        Args:
+            scene: a GraspScene; its configuration is changed to (X_OH, posture).
+            X_OH: (4, 4) or RigidTransform, the palm frame H in O [m].
+            posture: a HandPosture (None keeps the scene's current joint angles).
+            name: path under /drake_grasp; several hands may be shown at once.
+            rgba: one colour for the whole hand, or None for the model's colours.
+            time: [s] time in the current recording, if recording.
+        """
+        if posture is not None or X_OH is not None:
+            scene.set_configuration(X_OH, posture)
+        frames = self._hands.get(name) or self._add_hand(scene, name, rgba)
+        plant, context = scene.plant, _plant_context(scene)
+        for body, frame_path in frames:
+            self.meshcat.SetTransform(frame_path, plant.EvalBodyPoseInWorld(context, body), time)
+        self.meshcat.SetProperty(self.path(name), "visible", True, time)
+
+    def show_grasp(self, scene, grasp, *, mu: float = 1.0, edges: int = 8,
+                   name: str = "hand") -> None:
+        """Draws a SimulatedGrasp: the hand, its contacts, normals and friction cones."""
+        self.show_hand(scene, grasp.X_OH, grasp.posture, name=name)
+        if grasp.contacts:
+            self.show_contacts([c.p_OC for c in grasp.contacts], [c.n_OC for c in grasp.contacts],
+                               mu=mu, edges=edges)
+        else:
+            self.meshcat.Delete(self.path("contacts"))
+
+    # ---- search replay and export -------------------------------------------------------
+    def recorder(self, scene, **kwargs) -> SearchRecorder:
+        """A :class:`SearchRecorder` drawing into this viewer (for ``plan(on_step=...)``)."""
+        return SearchRecorder(self, scene, **kwargs)
+
+    def static_html(self) -> str:
+        """The self-contained page of the current scene (and published replay)."""
+        return self.meshcat.StaticHtml()
+
+    def write_html(self, path) -> Path:
+        """Writes :meth:`static_html` to ``path`` atomically; returns the path."""
+        return write_scene_html(path, self.meshcat)
+
+
+class SearchRecorder:
+    """Records a planner's search for replay: each tried grasp and the best so far.
+
+    Call it as ``on_step(iteration, grasp, best)`` for each tried grasp (``grasp`` None for a
+    try that produced no grasp, ``best`` None until one is found), then :meth:`finish`. Frame
+    k of the animation (time k / fps) shows the tried hand translucent under ``tried`` and the
+    best hand with its contacts under ``best``; with a live browser the search is shown as it
+    runs. ``stride`` records only every stride-th try (and every try that improved the best)
+    to keep the page small.
+
+    Args:
+        viewer: where to draw. scene: the GraspScene that poses the hands.
+        fps: replay speed [frames/s]. stride: record every stride-th try.
+        max_contacts: contact markers allocated for the best grasp.
+    """
+
+    def __init__(self, viewer: GraspViewer, scene, *, fps: float = 4.0, stride: int = 1,
+                 max_contacts: int = 12, live: bool = True):
+        if stride < 1 or fps <= 0:
+            raise InputError(f"stride={stride} and fps={fps} must be >= 1 and > 0")
+        self.viewer, self.scene, self.fps, self.stride = viewer, scene, float(fps), int(stride)
+        self.frames = 0
+        self._best_id = None
+        self._calls = 0
+        self._last_best = None
+        mc = viewer.meshcat
+        r = 0.04 * viewer.scale
+        self._contact_paths = [viewer.path(f"best_contacts/{i}") for i in range(max_contacts)]
+        for p in self._contact_paths:
+            mc.SetObject(p, Sphere(r), CONTACT_RGBA)
+        mc.StartRecording(self.fps, live)
+
+    def __call__(self, iteration: int, grasp, best) -> None:
+        self._calls += 1
+        improved = best is not None and best is not self._last_best
+        if not improved and (self._calls - 1) % self.stride:
+            return
+        t, v = self.frames / self.fps, self.viewer
+        if grasp is not None:
+            v.show_hand(self.scene, grasp.X_OH, grasp.posture, name="tried", rgba=TRIED_RGBA,
+                        time=t)
+        elif "tried" in v._hands:
+            v.meshcat.SetProperty(v.path("tried"), "visible", False, t)
+        if best is not None:
+            v.show_hand(self.scene, best.X_OH, best.posture, name="best", time=t)
+            contacts = list(best.contacts)[: len(self._contact_paths)]
+            for i, p in enumerate(self._contact_paths):
+                if i < len(contacts):
+                    v.meshcat.SetTransform(p, RigidTransform(np.asarray(contacts[i].p_OC, float)), t)
+                v.meshcat.SetProperty(p, "visible", i < len(contacts), t)
+        else:
+            for p in self._contact_paths:
+                v.meshcat.SetProperty(p, "visible", False, t)
+        self._last_best = best
+        self.frames += 1
+
+    def finish(self) -> None:
+        """Stops recording and publishes the replay (paused; play it from the controls)."""
+        mc = self.viewer.meshcat
+        mc.StopRecording()
+        animation = mc.get_mutable_recording()
+        animation.set_autoplay(False)
+        animation.set_clamp_when_finished(True)
+        mc.PublishRecording()
+        log.info("recorded %d frames of the search (%d steps)", self.frames, self._calls)
+
+
+def write_scene_html(path, meshcat: Meshcat) -> Path:
+    """Writes ``meshcat.StaticHtml()`` to ``path`` atomically (temp file + os.replace)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    html = meshcat.StaticHtml()
+    fd, tmp = tempfile.mkstemp(prefix=".scene-", suffix=".html", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(html)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+# ---- plant helpers ----------------------------------------------------------------------
+def _hand_bodies(scene):
+    """The plant bodies of the scene's hand (its model instance)."""
+    plant = scene.plant
+    return [plant.get_body(b) for b in plant.GetBodyIndices(scene.hand.model_instance)]
+
+
+def _plant_context(scene):
+    """The plant's context inside the scene's diagram context."""
+    for attr in ("plant_context", "context"):
+        ctx = getattr(scene, attr, None)
+        if ctx is not None:
+            return ctx if attr == "plant_context" else scene.plant.GetMyContextFromRoot(ctx)
+    raise InputError("scene has neither plant_context nor context; pass a drake_grasp GraspScene")
+
+
+def _set_shape(meshcat: Meshcat, path: str, shape, rgba: Rgba) -> None:
+    """SetObject for a SceneGraph shape; meshes go through trimesh (any format, scaled)."""
+    if isinstance(shape, (Mesh, Convex)) and shape.source().is_path():
+        import trimesh
+
+        mesh = trimesh.load(str(shape.source().path()), force="mesh")
+        verts = np.asarray(mesh.vertices) * np.asarray(shape.scale3())
+        meshcat.SetTriangleMesh(path, _cols(verts),
+                                np.asfortranarray(np.asarray(mesh.faces, np.int32).T), rgba)
+    else:
+        meshcat.SetObject(path, shape, rgba)

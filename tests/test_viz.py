@@ -1,0 +1,203 @@
+"""drake_grasp.viz against a headless Meshcat: what is drawn is read back from StaticHtml()."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+import trimesh
+from pydrake.geometry import Meshcat
+from scipy.optimize import nnls
+from scipy.spatial import ConvexHull
+
+import meshcat_html as mh
+from drake_grasp.contacts import friction_cone_edges, primitive_wrenches
+from drake_grasp.errors import InputError
+from drake_grasp.objects import load_environment, load_object
+from drake_grasp.viz import (GraspViewer, sample_axes_through, sample_central_axes,
+                             write_scene_html)
+
+# §3.2.1: the 4-finger grasp of Fig. 2 (not FC at mu = 0.3, FC at mu = 0.5)
+FIG2_C = np.array([(2, 0, 0), (0, 1.5, 0), (0, 0, 2), (1.2, -2, 0)], float)
+FIG2_Z = np.array([(-1, 0, 0), (0, -1, 0), (0, 0, -1), (0, 1, 0)], float)
+
+# URLs inside Meshcat's inlined JavaScript that drawing a scene never fetches: an XML
+# namespace, comments, the text of WebXR error links, and WebXR controller profiles (fetched
+# only on entering VR). A new URL here means Drake's page changed: check it still opens offline.
+OFFLINE_OK_URLS = {
+    "http://www.w3.org/1999/xhtml",
+    "https://beej.us/blog/data/javascript-gamepad/",
+    "https://cdn.jsdelivr.net/npm/@webxr-input-profiles/assets@1.0/dist/profiles",
+    "https://developer.mozilla.org/en-US/docs/Web/Security/Secure_Contexts",
+    "https://immersiveweb.dev/",
+}
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat(port=0)  # ephemeral port: never collides with a live viewer
+
+
+@pytest.fixture
+def viewer(meshcat):
+    v = GraspViewer(meshcat)
+    yield v
+    v.delete()
+
+
+@pytest.fixture(scope="module")
+def box():
+    return load_object(trimesh.creation.box((0.08, 0.06, 0.10)), name="box")
+
+
+def _contacts3():
+    p = np.array([[0.04, 0.0, 0.0], [-0.04, 0.01, 0.0], [0.0, 0.0, 0.05]])
+    n = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -2.0]])  # not unit on purpose
+    return p, n
+
+
+def test_object_mesh_is_in_the_page(viewer, box):
+    viewer.show_object(box)
+    assert viewer.scale == pytest.approx(box.radius)
+    obj = mh.objects(viewer.static_html())["/drake_grasp/object"]
+    (verts,) = [a for a in mh.float32_arrays(obj) if a.size == 3 * len(box.mesh.vertices)]
+    np.testing.assert_allclose(verts.reshape(-1, 3), box.mesh.vertices, atol=1e-6)
+
+
+def test_environment_one_path_per_obstacle(viewer, box):
+    table = trimesh.creation.box((0.4, 0.4, 0.02))
+    table.apply_translation((0, 0, -0.06))
+    envs = [load_environment(table, box, name="table"), load_environment(table.copy(), box, name="t2")]
+    viewer.show_environment(envs)
+    objs = mh.objects(viewer.static_html())
+    assert {"/drake_grasp/environment/0", "/drake_grasp/environment/1"} <= set(objs)
+    (verts,) = [a for a in mh.float32_arrays(objs["/drake_grasp/environment/0"]) if a.size == 24]
+    assert verts.reshape(-1, 3)[:, 2].max() == pytest.approx(-0.05, abs=1e-6)  # not recentred
+
+
+def test_contact_points_and_normals_are_placed_at_the_contacts(viewer):
+    p, n = _contacts3()
+    viewer.show_contacts(p, n, mu=0.5, edges=6)
+    html = viewer.static_html()
+    X = mh.transforms(html)
+    length = 0.5 * viewer.scale
+    for i in range(3):
+        np.testing.assert_allclose(X[f"/drake_grasp/contacts/points/{i}"][:3, 3], p[i])
+        # the rod (a cylinder along its z) is along n and ends at the contact
+        R, c = X[f"/drake_grasp/contacts/normals/{i}"][:3, :3], X[f"/drake_grasp/contacts/normals/{i}"][:3, 3]
+        u = n[i] / np.linalg.norm(n[i])
+        np.testing.assert_allclose(R[:, 2], u, atol=1e-12)
+        np.testing.assert_allclose(c + 0.5 * length * u, p[i], atol=1e-12)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+
+
+@pytest.mark.parametrize("inward", [False, True])
+def test_friction_cone_mesh_is_the_linearized_cone(viewer, inward):
+    p, n = _contacts3()
+    mu, m, h = 0.5, 6, 0.02
+    viewer.show_friction_cones(p, n, mu, m, height=h, inward=inward)
+    obj = mh.objects(viewer.static_html())["/drake_grasp/contacts/cones"]
+    verts = [a for a in mh.float32_arrays(obj) if a.size == 3 * 3 * (m + 1)][0].reshape(3, m + 1, 3)
+    u = n / np.linalg.norm(n, axis=1, keepdims=True)
+    sign = 1.0 if inward else -1.0
+    for i in range(3):
+        np.testing.assert_allclose(verts[i, 0], p[i], atol=1e-6)  # apex at the contact
+        d = (verts[i, 1:] - p[i]) * sign
+        # every side edge makes the friction angle atan(mu) with the normal, height h along it
+        np.testing.assert_allclose(d @ u[i], h, atol=1e-6)
+        cos = d @ u[i] / np.linalg.norm(d, axis=1)
+        np.testing.assert_allclose(np.arccos(np.clip(cos, -1, 1)), math.atan(mu), atol=1e-4)
+        np.testing.assert_allclose(d / h, friction_cone_edges(u[i:i + 1], mu, m)[0], atol=1e-4)
+
+
+def test_sampled_central_axes_satisfy_eq7():
+    p, n = _contacts3()
+    mu, m = 0.6, 8
+    axes = sample_central_axes(p, n, mu, m, rng=np.random.default_rng(1), samples=100)
+    assert axes.wrenches.shape == (100, 6)
+    V = primitive_wrenches(p, n, mu, m)  # (n m, 6)
+    for I, d, w in zip(axes.points, axes.directions, axes.wrenches):
+        f, t = w[:3], w[3:]
+        # Poinsot: the moment about a point of the axis is parallel to the force
+        np.testing.assert_allclose(np.cross(t - np.cross(I, f), f), 0, atol=1e-12)
+        np.testing.assert_allclose(d, f / np.linalg.norm(f))
+        # the wrench is a nonnegative combination of the primitive wrenches (eq. 5)
+        assert nnls(V.T, w)[1] < 1e-9
+
+
+def test_single_contact_axes_pass_through_the_contact_inside_its_cone():
+    c, z, mu = np.array([[0.3, -0.2, 0.5]]), np.array([[0.0, 0.6, -0.8]]), 0.4
+    axes = sample_central_axes(c, z, mu, 8, rng=np.random.default_rng(2), samples=50)
+    for I, d in zip(axes.points, axes.directions):
+        np.testing.assert_allclose(np.cross(c[0] - I, d), 0, atol=1e-12)  # c on the axis
+        assert math.acos(d @ z[0]) <= math.atan(mu) + 1e-9
+        np.testing.assert_allclose(np.linalg.norm(axes.pitch_torques), 0, atol=1e-12)
+
+
+def _positively_spans(directions) -> bool:
+    """Independent test: the origin is strictly inside the convex hull of the directions."""
+    return bool(np.all(ConvexHull(directions).equations[:, 3] < -1e-6))
+
+
+def test_fig2_axes_through_the_origin_span_R3_iff_mu_is_large_enough():
+    rng = np.random.default_rng(0)
+    low = sample_axes_through(FIG2_C, FIG2_Z, 0.3, 8, rng=rng, samples=150)
+    high = sample_axes_through(FIG2_C, FIG2_Z, 0.5, 8, rng=rng, samples=150)
+    assert len(low) == len(high) == 150
+    assert not _positively_spans(low)  # Fig. 2-a
+    assert _positively_spans(high)  # Fig. 2-b
+    # each sampled axis really has zero moment about o: [f; 0] is a nonnegative combination
+    W = primitive_wrenches(FIG2_C, FIG2_Z, 0.5, 8)
+    for d in high[:30]:
+        assert nnls(W.T, np.r_[d, 0.0, 0.0, 0.0])[1] < 1e-7
+    # ... and at mu = 0.3 the force opposite to the sampled ones has none (the check can fail)
+    away = -low.mean(axis=0) / np.linalg.norm(low.mean(axis=0))
+    assert nnls(primitive_wrenches(FIG2_C, FIG2_Z, 0.3, 8).T, np.r_[away, 0.0, 0.0, 0.0])[1] > 1e-2
+
+
+def test_axes_through_a_point_off_a_single_contact_line_do_not_exist():
+    c, z = np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, -1.0]])
+    none = sample_axes_through(c, z, 0.5, 8, rng=np.random.default_rng(3), point=(1.0, 0, 0))
+    assert none.shape == (0, 3)
+    at_c = sample_axes_through(c, z, 0.5, 8, rng=np.random.default_rng(3), samples=40, point=c[0])
+    assert len(at_c) == 40 and np.all(np.arccos(at_c @ z[0]) <= math.atan(0.5) + 1e-9)
+
+
+def test_show_central_axes_draws_rays_from_the_point(viewer):
+    p, n = _contacts3()
+    o = np.array([0.0, 0.0, 0.01])
+    dirs = viewer.show_central_axes(p, n, 1.0, 8, rng=np.random.default_rng(4), samples=30,
+                                    through=o, length=0.1)
+    axes = mh.objects(viewer.static_html())["/drake_grasp/axes"]
+    (pos,) = [a for a in mh.float32_arrays(axes) if a.size == 2 * 3 * len(dirs)]
+    pos = pos.reshape(-1, 2, 3)
+    np.testing.assert_allclose(pos[:, 0], np.broadcast_to(o, (len(dirs), 3)), atol=1e-6)
+    np.testing.assert_allclose(pos[:, 1] - pos[:, 0], 0.1 * dirs, atol=1e-6)
+    segs = viewer.show_central_axes(p, n, 1.0, 8, rng=np.random.default_rng(4), samples=30,
+                                    length=0.1)
+    pos = mh.float32_arrays(mh.objects(viewer.static_html())["/drake_grasp/axes"])[0].reshape(-1, 2, 3)
+    np.testing.assert_allclose(pos.mean(axis=1), segs.points, atol=1e-6)  # centred at I
+
+
+@pytest.mark.parametrize("points, normals", [
+    (np.zeros((3, 2)), np.zeros((3, 2))),
+    (np.zeros((3, 3)), np.ones((2, 3))),
+    (np.full((1, 3), np.nan), np.ones((1, 3))),
+])
+def test_bad_contacts_raise_input_error(viewer, points, normals):
+    with pytest.raises(InputError, match="points|normals"):
+        viewer.show_contacts(points, normals, mu=0.5)
+
+
+def test_write_scene_html_is_atomic_and_self_contained(viewer, box, tmp_path):
+    viewer.show_object(box)
+    out = write_scene_html(tmp_path / "sub" / "scene.html", viewer.meshcat)
+    assert [f.name for f in out.parent.iterdir()] == ["scene.html"]  # no temp file left
+    html = out.read_text()
+    assert "/drake_grasp/object" in {c.get("path") for c in mh.commands(html)}
+    # nothing is loaded from the network: no tag pulls a remote script, stylesheet or image,
+    # and the only URLs in the inlined code are ones it never fetches to draw a scene
+    assert not re.search(r"""<(script|link|img|iframe)[^>]*(src|href)\s*=\s*["']?(https?:)?//""", html)
+    urls = set(re.findall(r"https?://[^\s\"'`<>()]+", html))
+    assert urls <= OFFLINE_OK_URLS, urls - OFFLINE_OK_URLS
+    assert "three" in html.lower() and len(html) > 500_000  # three.js is inlined
