@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
+import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Convex, Cylinder, Mesh, Meshcat, Rgba, Role, Sphere
+from pydrake.geometry import (Convex, Cylinder, Mesh, Meshcat, MeshcatAnimation, Rgba, Role,
+                              Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import linprog
 
@@ -197,9 +200,12 @@ class GraspViewer:
     def delete(self, name: str = "") -> None:
         """Removes ``name`` (everything of ours when empty) from the scene."""
         self.meshcat.Delete(self.path(name) if name else PREFIX)
-        self._hands = {k: v for k, v in self._hands.items() if name and not k.startswith(name)}
+        n = name.strip("/")
+        self._hands = {k: v for k, v in self._hands.items()
+                       if n and k != n and not k.startswith(n + "/")}
 
     def set_visible(self, name: str, visible: bool) -> None:
+        """Shows or hides ``name`` (and everything under it)."""
         self.meshcat.SetProperty(self.path(name), "visible", bool(visible))
 
     # ---- object and environment -------------------------------------------------------
@@ -352,25 +358,24 @@ class GraspViewer:
         self._hands[name] = frames
         return frames
 
-    def show_hand(self, scene, X_OH, posture, *, name: str = "hand", rgba: Rgba | None = None,
-                  time: float | None = None) -> None:
+    def show_hand(self, scene, X_OH, posture, *, name: str = "hand",
+                  rgba: Rgba | None = None) -> None:
         """Draws the hand's real geometry (from the plant) at palm pose X_OH and a posture.
 
         Args:
             scene: a GraspScene; its configuration is changed to (X_OH, posture).
             X_OH: (4, 4) or RigidTransform, the palm frame H in O [m].
-            posture: a HandPosture (None keeps the scene's current joint angles).
+            posture: a HandPosture.
             name: path under /drake_grasp; several hands may be shown at once.
-            rgba: one colour for the whole hand, or None for the model's colours.
-            time: [s] time in the current recording, if recording.
+            rgba: one colour for the whole hand, or None for the model's colours (used when
+                ``name`` is first drawn).
         """
-        if posture is not None or X_OH is not None:
-            scene.set_configuration(X_OH, posture)
+        scene.set_configuration(X_OH, posture)
         frames = self._hands.get(name) or self._add_hand(scene, name, rgba)
         plant, context = scene.plant, _plant_context(scene)
         for body, frame_path in frames:
-            self.meshcat.SetTransform(frame_path, plant.EvalBodyPoseInWorld(context, body), time)
-        self.meshcat.SetProperty(self.path(name), "visible", True, time)
+            self.meshcat.SetTransform(frame_path, plant.EvalBodyPoseInWorld(context, body))
+        self.meshcat.SetProperty(self.path(name), "visible", True)
 
     def show_grasp(self, scene, grasp, *, mu: float = 1.0, edges: int = 8,
                    name: str = "hand") -> None:
@@ -397,70 +402,123 @@ class GraspViewer:
 
 
 class SearchRecorder:
-    """Records a planner's search for replay: each tried grasp and the best so far.
+    """Shows a planner's search live and records it for replay: each tried grasp, the best so far.
 
-    Call it as ``on_step(iteration, grasp, best)`` for each tried grasp (``grasp`` None for a
-    try that produced no grasp, ``best`` None until one is found), then :meth:`finish`. Frame
-    k of the animation (time k / fps) shows the tried hand translucent under ``tried`` and the
-    best hand with its contacts under ``best``; with a live browser the search is shown as it
-    runs. ``stride`` records only every stride-th try (and every try that improved the best)
-    to keep the page small.
+    Call it as ``on_step(iteration, grasp, best)`` after each simulated starting posture
+    (``grasp`` the try's grasp or None when it produced none, ``best`` the best grasp so far or
+    None), then :meth:`finish` once. Live, the tried hand is drawn translucent under ``tried``
+    and the best one (with its contact points) under ``best``. :meth:`finish` publishes a
+    replay (a Meshcat animation, paused; play it from the controls) of at most ``max_frames``
+    frames, one per try (evenly thinned, always keeping the tries that improved the best), and
+    leaves the final best on screen. In the replay, ``hand`` and ``contacts`` (the final grasp
+    that :meth:`GraspViewer.show_grasp` draws) are hidden until the last frame.
 
     Args:
         viewer: where to draw. scene: the GraspScene that poses the hands.
-        fps: replay speed [frames/s]. stride: record every stride-th try.
-        max_contacts: contact markers allocated for the best grasp.
+        fps: replay speed [frames/s]. max_frames: bound on the replay's length (and size:
+            about 3 kB a frame). max_contacts: contact markers for the best grasp.
     """
 
-    def __init__(self, viewer: GraspViewer, scene, *, fps: float = 4.0, stride: int = 1,
-                 max_contacts: int = 12, live: bool = True):
-        if stride < 1 or fps <= 0:
-            raise InputError(f"stride={stride} and fps={fps} must be >= 1 and > 0")
-        self.viewer, self.scene, self.fps, self.stride = viewer, scene, float(fps), int(stride)
-        self.frames = 0
-        self._best_id = None
-        self._calls = 0
-        self._last_best = None
-        mc = viewer.meshcat
+    def __init__(self, viewer: GraspViewer, scene, *, fps: float = 8.0, max_frames: int = 300,
+                 max_contacts: int = 12):
+        if not (fps > 0 and max_frames >= 2 and max_contacts >= 0):
+            raise InputError(f"fps={fps}, max_frames={max_frames}, max_contacts={max_contacts}: "
+                             "need fps > 0, max_frames >= 2, max_contacts >= 0")
+        self.viewer, self.scene = viewer, scene
+        self.fps, self.max_frames = float(fps), int(max_frames)
+        self.steps: list[tuple[object, object]] = []  # (tried grasp or None, best or None)
+        self._improved: list[int] = []
+        viewer._add_hand(scene, "tried", TRIED_RGBA)
+        viewer._add_hand(scene, "best", None)
         r = 0.04 * viewer.scale
         self._contact_paths = [viewer.path(f"best_contacts/{i}") for i in range(max_contacts)]
         for p in self._contact_paths:
-            mc.SetObject(p, Sphere(r), CONTACT_RGBA)
-        mc.StartRecording(self.fps, live)
+            viewer.meshcat.SetObject(p, Sphere(r), CONTACT_RGBA)
+        self._show(None, None, visible_best=False)
 
     def __call__(self, iteration: int, grasp, best) -> None:
-        self._calls += 1
-        improved = best is not None and best is not self._last_best
-        if not improved and (self._calls - 1) % self.stride:
-            return
-        t, v = self.frames / self.fps, self.viewer
-        if grasp is not None:
-            v.show_hand(self.scene, grasp.X_OH, grasp.posture, name="tried", rgba=TRIED_RGBA,
-                        time=t)
-        elif "tried" in v._hands:
-            v.meshcat.SetProperty(v.path("tried"), "visible", False, t)
-        if best is not None:
-            v.show_hand(self.scene, best.X_OH, best.posture, name="best", time=t)
-            contacts = list(best.contacts)[: len(self._contact_paths)]
-            for i, p in enumerate(self._contact_paths):
-                if i < len(contacts):
-                    v.meshcat.SetTransform(p, RigidTransform(np.asarray(contacts[i].p_OC, float)), t)
-                v.meshcat.SetProperty(p, "visible", i < len(contacts), t)
-        else:
-            for p in self._contact_paths:
-                v.meshcat.SetProperty(p, "visible", False, t)
-        self._last_best = best
-        self.frames += 1
+        last_best = self.steps[-1][1] if self.steps else None
+        if best is not None and best is not last_best:
+            self._improved.append(len(self.steps))
+        self.steps.append((grasp, best))
+        self._show(grasp, best if best is not last_best else None, visible_best=best is not None)
 
-    def finish(self) -> None:
-        """Stops recording and publishes the replay (paused; play it from the controls)."""
-        mc = self.viewer.meshcat
-        mc.StopRecording()
-        animation = mc.get_mutable_recording()
+    def _show(self, grasp, new_best, *, visible_best: bool) -> None:
+        """Live drawing: the tried hand, and the best one when it changed."""
+        v = self.viewer
+        if grasp is not None:
+            v.show_hand(self.scene, grasp.X_OH, grasp.posture, name="tried")
+        v.set_visible("tried", grasp is not None)
+        if new_best is not None:
+            v.show_hand(self.scene, new_best.X_OH, new_best.posture, name="best")
+            points = _contact_points(new_best)
+            for i, p in enumerate(self._contact_paths):
+                if i < len(points):
+                    v.meshcat.SetTransform(p, RigidTransform(points[i]))
+                v.meshcat.SetProperty(p, "visible", i < len(points))
+        v.set_visible("best", visible_best)
+        if not visible_best:
+            for p in self._contact_paths:
+                v.meshcat.SetProperty(p, "visible", False)
+
+    def frame_steps(self) -> list[int]:
+        """The step indices the replay shows, in order (all of them if few enough)."""
+        n = len(self.steps)
+        if n <= self.max_frames:
+            return list(range(n))
+        keep = set(self._improved[-(self.max_frames // 2):]) | {n - 1}
+        even = np.linspace(0, n - 1, self.max_frames - len(keep)).round().astype(int)
+        return sorted(keep | set(even.tolist()))  # at most max_frames
+
+    def finish(self) -> MeshcatAnimation:
+        """Publishes the replay and leaves the final best grasp shown; returns the animation."""
+        v, mc = self.viewer, self.viewer.meshcat
+        animation = MeshcatAnimation(self.fps)
+        frames = self.frame_steps()
+        poses: dict[int, list] = {}  # id(grasp) -> [(path, X_OF)], each grasp posed once
+
+        def pose(grasp, name):
+            key = (id(grasp), name)
+            if key not in poses:
+                self.scene.set_configuration(grasp.X_OH, grasp.posture)
+                ctx = _plant_context(self.scene)
+                poses[key] = [(path, self.scene.plant.EvalBodyPoseInWorld(ctx, body))
+                              for body, path in v._hands[name]]
+            return poses[key]
+
+        last = len(frames) - 1
+        for k, step in enumerate(frames):
+            grasp, best = self.steps[step]
+            animation.SetProperty(k, v.path("tried"), "visible", grasp is not None and k < last)
+            animation.SetProperty(k, v.path("best"), "visible", best is not None)
+            for name in ("hand", "contacts"):
+                animation.SetProperty(k, v.path(name), "visible", k == last)
+            if grasp is not None:
+                for path, X in pose(grasp, "tried"):
+                    animation.SetTransform(k, path, X)
+            points = _contact_points(best) if best is not None else np.zeros((0, 3))
+            if best is not None:
+                for path, X in pose(best, "best"):
+                    animation.SetTransform(k, path, X)
+            for i, path in enumerate(self._contact_paths):
+                if i < len(points):
+                    animation.SetTransform(k, path, RigidTransform(points[i]))
+                animation.SetProperty(k, path, "visible", i < len(points))
         animation.set_autoplay(False)
         animation.set_clamp_when_finished(True)
-        mc.PublishRecording()
-        log.info("recorded %d frames of the search (%d steps)", self.frames, self._calls)
+        animation.set_loop_mode(MeshcatAnimation.LoopMode.kLoopOnce)
+        mc.SetAnimation(animation)
+        final = self.steps[-1][1] if self.steps else None
+        v.set_visible("tried", False)
+        if final is not None:  # the static page shows the last frame
+            self._show(None, final, visible_best=True)
+        log.info("replay of the search: %d frames for %d tries (%d improvements)",
+                 len(frames), len(self.steps), len(self._improved))
+        return animation
+
+
+def _contact_points(grasp) -> np.ndarray:
+    return np.array([np.asarray(c.p_OC, float) for c in grasp.contacts]).reshape(-1, 3)
 
 
 def write_scene_html(path, meshcat: Meshcat) -> Path:
@@ -477,6 +535,52 @@ def write_scene_html(path, meshcat: Meshcat) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+CHROMIUM_FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-sync",
+    "--disable-quic", "--disable-background-networking", "--disable-component-update",
+    # WebGL in software: SwiftShader through ANGLE (plain --use-gl=swiftshader renders blank)
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    # no DNS: proves that the page needs no network
+    "--host-resolver-rules=MAP * ~NOTFOUND",
+)
+
+
+def find_chromium() -> str | None:
+    """The headless-capable Chromium: $CHROMIUM, else chromium / chromium-browser on PATH."""
+    return os.environ.get("CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def screenshot_html(html_path, png_path, *, size: tuple[int, int] = (800, 600),
+                    chromium: str | None = None, wait_ms: int = 10000,
+                    timeout: float = 120.0) -> Path:
+    """Opens a page from disk in headless Chromium (offline) and saves a PNG screenshot.
+
+    Args:
+        html_path: the page, e.g. a written ``scene.html``. png_path: where the PNG goes.
+        size: window (width, height) [px]. chromium: the executable (default
+            :func:`find_chromium`). wait_ms: virtual time given to the page to render.
+
+    Raises:
+        FileNotFoundError: no Chromium (install Debian's ``chromium``).
+        RuntimeError: Chromium failed or wrote no PNG.
+    """
+    exe = chromium or find_chromium()
+    if exe is None:
+        raise FileNotFoundError("no chromium executable; `apt-get install chromium` or set $CHROMIUM")
+    html_path, png_path = Path(html_path).resolve(), Path(png_path).resolve()
+    png_path.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory(prefix="drake_grasp-chromium-") as profile:
+        cmd = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--screenshot={png_path}",
+               f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={wait_ms}",
+               html_path.as_uri()]
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                             stdin=subprocess.DEVNULL)
+    if run.returncode != 0 or not png_path.is_file():
+        tail = (run.stderr or "").strip().splitlines()[-3:]
+        raise RuntimeError(f"chromium exited {run.returncode} without {png_path}: {tail}")
+    return png_path
 
 
 # ---- plant helpers ----------------------------------------------------------------------

@@ -2,18 +2,22 @@
 
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import trimesh
-from pydrake.geometry import Meshcat
+from pydrake.geometry import Meshcat, Role
+from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import nnls
 from scipy.spatial import ConvexHull
 
 import meshcat_html as mh
 from drake_grasp.contacts import friction_cone_edges, primitive_wrenches
 from drake_grasp.errors import InputError
+from drake_grasp.hand import HandPosture
 from drake_grasp.objects import load_environment, load_object
+from drake_grasp.scene import GraspScene
 from drake_grasp.viz import (GraspViewer, sample_axes_through, sample_central_axes,
                              write_scene_html)
 
@@ -201,3 +205,100 @@ def test_write_scene_html_is_atomic_and_self_contained(viewer, box, tmp_path):
     urls = set(re.findall(r"https?://[^\s\"'`<>()]+", html))
     assert urls <= OFFLINE_OK_URLS, urls - OFFLINE_OK_URLS
     assert "three" in html.lower() and len(html) > 500_000  # three.js is inlined
+
+
+# ---- the hand and the search replay (need the plant) ---------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scene(box):
+    return GraspScene(box)
+
+
+def _grasp(x: float, close: float, n_contacts: int = 3):
+    """A stand-in SimulatedGrasp: the palm on +x facing the object, fingers closed by ``close``."""
+    X_OH = RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [x, 0.0, 0.0]).GetAsMatrix4()
+    contacts = [SimpleNamespace(p_OC=np.array([0.04, 0.01 * k, 0.0]), n_OC=np.array([-1.0, 0, 0]),
+                                link="palm") for k in range(n_contacts)]
+    return SimpleNamespace(X_OH=X_OH, posture=HandPosture(0.3, np.full(3, close), None),
+                           contacts=contacts)
+
+
+def test_hand_is_drawn_from_the_plant_at_X_OH(viewer, scene):
+    g = _grasp(0.12, 0.8)
+    viewer.show_hand(scene, g.X_OH, g.posture)
+    html = viewer.static_html()
+    X, objs = mh.transforms(html), mh.objects(html)
+    np.testing.assert_allclose(X["/drake_grasp/hand/palm"], g.X_OH, atol=1e-12)  # the palm is H
+    plant, inspector = scene.plant, scene.scene_graph.model_inspector()
+    bodies = [plant.get_body(b) for b in plant.GetBodyIndices(scene.hand.model_instance)]
+    assert len(bodies) == 10
+    for body in bodies:
+        np.testing.assert_allclose(X[f"/drake_grasp/hand/{body.name()}"],
+                                   plant.EvalBodyPoseInWorld(scene.plant_context, body).GetAsMatrix4(),
+                                   atol=1e-12)
+        gids = inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(body.index()), Role.kIllustration)
+        drawn = [p for p in objs if p.startswith(f"/drake_grasp/hand/{body.name()}/")]
+        assert len(drawn) == len(gids) > 0
+        for k, gid in enumerate(gids):
+            np.testing.assert_allclose(X[f"/drake_grasp/hand/{body.name()}/{k}"],
+                                       inspector.GetPoseInFrame(gid).GetAsMatrix4(), atol=1e-12)
+    # closing the fingers moves the distal links, not the palm
+    before = X["/drake_grasp/hand/finger3_distal"]
+    viewer.show_hand(scene, g.X_OH, HandPosture(0.3, np.full(3, 1.6), None))
+    after = mh.transforms(viewer.static_html())
+    np.testing.assert_allclose(after["/drake_grasp/hand/palm"], g.X_OH, atol=1e-12)
+    assert np.abs(after["/drake_grasp/hand/finger3_distal"] - before).max() > 0.01
+
+
+def test_show_grasp_draws_hand_and_contacts(viewer, scene):
+    g = _grasp(0.1, 0.5)
+    viewer.show_grasp(scene, g, mu=0.5, edges=4)
+    paths = set(mh.objects(viewer.static_html()))
+    assert {"/drake_grasp/contacts/cones", "/drake_grasp/contacts/points/2",
+            "/drake_grasp/contacts/normals/2", "/drake_grasp/hand/palm/0"} <= paths
+
+
+def _tracks(html):
+    (anim,) = [c for c in mh.commands(html) if c["type"] == "set_animation"]
+    assert anim["options"]["play"] is False
+    return {(a["path"], t["name"]): {k["time"]: k["value"] for k in t["keys"]}
+            for a in anim["animations"] for t in a["clip"]["tracks"]}
+
+
+def test_recorder_replays_tries_and_best(viewer, scene):
+    g1, g2, g3 = _grasp(0.12, 0.6, 2), _grasp(0.16, 1.0, 3), _grasp(0.11, 0.9, 4)
+    rec = viewer.recorder(scene, fps=4)
+    # on_step(iteration, grasp, best): nothing, a first best, a worse try, a better one
+    for i, (grasp, best) in enumerate([(None, None), (g1, g1), (g2, g1), (g3, g3)]):
+        rec(i, grasp, best)
+    rec.finish()
+    html = viewer.static_html()
+    tr = _tracks(html)
+    assert tr[("/drake_grasp/tried", ".visible")] == {0: False, 1: True, 2: True, 3: False}
+    assert tr[("/drake_grasp/best", ".visible")] == {0: False, 1: True, 2: True, 3: True}
+    assert tr[("/drake_grasp/hand", ".visible")] == {0: False, 1: False, 2: False, 3: True}
+    palm = tr[("/drake_grasp/best/palm", ".position")]
+    np.testing.assert_allclose([palm[k] for k in (1, 2, 3)],
+                               [g1.X_OH[:3, 3], g1.X_OH[:3, 3], g3.X_OH[:3, 3]])
+    np.testing.assert_allclose(tr[("/drake_grasp/tried/palm", ".position")][2], g2.X_OH[:3, 3])
+    assert tr[("/drake_grasp/best_contacts/3", ".visible")] == {0: False, 1: False, 2: False, 3: True}
+    # the page opens on the final best grasp, the translucent tried hand hidden
+    np.testing.assert_allclose(mh.transforms(html)["/drake_grasp/best/palm"], g3.X_OH, atol=1e-12)
+    hidden = [c for c in mh.commands(html) if c["type"] == "set_property"
+              and c["path"] == "/drake_grasp/tried" and c["property"] == "visible"]
+    assert hidden[-1]["value"] is False
+
+
+def test_recorder_thins_long_searches_but_keeps_improvements(viewer, scene):
+    rec = viewer.recorder(scene, max_frames=10)
+    grasps = [_grasp(0.1 + 0.001 * i, 0.5) for i in range(40)]
+    best = None
+    for i, g in enumerate(grasps):
+        best = g if i in (5, 17, 33) else best
+        rec(i, g, best)
+    frames = rec.frame_steps()
+    assert len(frames) <= 10 and frames == sorted(set(frames))
+    assert {5, 17, 33, 39} <= set(frames)
+    rec.finish()
+    assert max(_tracks(viewer.static_html())[("/drake_grasp/tried", ".visible")]) == len(frames) - 1
