@@ -1,0 +1,517 @@
+"""Force-closure tests: the paper's LP (Algorithm 1), Liu's ray shooting, the hull test, the exact SOCP.
+
+**The paper's test** (§4.3, Algorithm 1). With a reduction contact k (the paper's c_1),
+``d_i = (p_i - p_k) / r`` and ``t_ij = d_i × v_ij``:
+
+1. n < 3: not FC (two hard fingers cannot resist a torque about the line through them).
+2. Condition (16), "c_1 ∈ H(t_ij)": read as *the origin of torque space lies strictly inside
+   the convex hull of the torques t_ij about p_k*, i.e. the t_ij positively span R³. Whether
+   the hull includes contact k's torques (all zero, since d_k = 0) does not matter for a
+   strict test: 0 ∈ int conv(T ∪ {0}) ⇔ 0 ∈ int conv(T) ⇔ cone(T) = R³. We exclude them.
+   The check is exact and qhull-free: cone(T) ≠ R³ iff some plane through 0 has every t on
+   one side, and if one exists then one exists that contains two of the t (an extreme ray
+   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs (after keeping, for
+   large sets, only the two extreme torques of each contact's planar sector). "Strictly":
+   a candidate plane with ``max_k u·t_k <= tol16 · max_k |t_k|`` (|u| = 1, tol16 = 1e-9) fails it.
+3. The LP (14)-(15): ``min fᵀx  s.t.  A x = [-z_k; 0], x >= 0`` with ``A = [v_ij; t_ij]``,
+   weights ``f = n`` on contact k's coefficients and 1 elsewhere. Infeasible → not FC,
+   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*.
+
+Algorithm 1 is exactly equivalent to force closure of the linearized cones (no counter-
+examples beyond tolerances): LP feasibility says the pure forces through p_k (zero torque
+about p_k) fill R³, since ``-z_k = f_k + f_r`` puts ``f_r`` strictly inside contact k's
+negated cone; (16) says the torques fill R³; together every wrench (f, t) = (f', t) + (f - f', 0)
+is reachable. Note Q_LP does not depend on r (the torque rows equal zero) but does depend on
+the edge scaling (``"unit"`` multiplies it by sqrt(1 + mu²)), on m, on the contact frames
+and on k.
+
+**Baselines.** :func:`hull_force_closure` (origin strictly inside conv(w_ij), qhull),
+:func:`ray_shooting_force_closure` (Liu 2000: an LP in 6 variables with nm inequalities),
+and :func:`exact_force_closure` (true quadratic cones, an SOCP): FC iff the grasp matrix has
+rank 6 and an internal force lies strictly inside every Coulomb cone.
+
+Programs are built once per (n, m, solver) and updated in place; the module caches are
+not thread-safe (use one :class:`ForceClosureLP` per thread).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+
+import numpy as np
+from pydrake.solvers import (
+    ClarabelSolver,
+    ClpSolver,
+    MathematicalProgram,
+    SolutionResult,
+)
+
+from drake_grasp.contacts import (
+    _check_frames,
+    _check_scaling,
+    contact_frames,
+    cross,
+    friction_cone_edges,
+    validate_contacts,
+)
+from drake_grasp.errors import InputError, SolverError
+
+__all__ = [
+    "SOLVERS",
+    "ForceClosureLP",
+    "ForceClosureResult",
+    "RayShootingLP",
+    "condition_16",
+    "exact_force_closure",
+    "force_closure",
+    "hull_force_closure",
+    "ray_shooting_force_closure",
+]
+
+_log = logging.getLogger("drake_grasp")
+
+SOLVERS = {"clarabel": ClarabelSolver, "clp": ClpSolver}
+TOL16 = 1e-9  # relative margin of condition (16), see the module docstring
+_INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
+_UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_DIRECT_MAX = 40  # above this many torques, prune each contact's sector to its two extremes
+
+
+def _make_solver(solver: str):
+    cls = SOLVERS.get(solver)
+    if cls is None:
+        raise InputError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}")
+    instance = cls()
+    if not instance.available():
+        raise SolverError(f"solver {solver!r} is not available in this Drake build; use another --solver")
+    return instance
+
+
+def _status_name(status) -> str:
+    return status.name if hasattr(status, "name") else str(status).split(".")[-1]
+
+
+# --------------------------------------------------------------------------- condition (16)
+
+
+def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
+    pair = _PAIRS.get(count)
+    if pair is None:
+        pair = np.triu_indices(count, 1)
+        _PAIRS[count] = pair
+    return pair
+
+
+def _positively_span(t: np.ndarray, tol: float) -> bool:
+    """True iff the (N, 3) vectors t positively span R³ with relative margin ``tol``."""
+    tt = t.T  # component rows are contiguous: much faster than slicing (N, 3)
+    scale = float(np.abs(tt).max()) if t.size else 0.0
+    if scale == 0.0:
+        return False
+    a, b = _pairs(tt.shape[1])
+    x, y, z = tt[0], tt[1], tt[2]
+    xa, ya, za, xb, yb, zb = x[a], y[a], z[a], x[b], y[b], z[b]
+    u = np.empty((3, a.size))  # candidate plane normals t_a × t_b
+    u[0] = ya * zb - za * yb
+    u[1] = za * xb - xa * zb
+    u[2] = xa * yb - ya * xb
+    norm = np.sqrt((u * u).sum(axis=0))
+    keep = norm > 1e-12 * scale * scale
+    if not keep.any():
+        return False  # all torques collinear
+    proj = t @ u  # (N, pairs)
+    margin = tol * scale * norm
+    # a plane ±u with every torque on one side (within the margin) refutes (16)
+    return not (np.any((proj.max(axis=0) <= margin) & keep) or np.any((proj.min(axis=0) >= -margin) & keep))
+
+
+def _sector_extremes(t: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Keeps, per contact, the two bounding torques of its planar sector.
+
+    Args:
+        t: (c, m, 3) torques d_i × v_ij of c contacts, each set in the plane ⊥ d_i.
+        d: (c, 3) lever arms.
+
+    Returns:
+        (K, 3) torques with the same positive hull as t.
+    """
+    c, m, _ = t.shape
+    dn = np.linalg.norm(d, axis=1)
+    live = dn > 1e-12 * max(float(dn.max()), 1e-300)
+    t, d, dn = t[live], d[live], dn[live]
+    if t.shape[0] == 0:
+        return np.zeros((0, 3))
+    e3 = d / dn[:, None]
+    e1 = t[:, 0, :] - np.einsum("ij,ij->i", t[:, 0, :], e3)[:, None] * e3
+    # a basis of each plane from a reference torque (fall back to any vector ⊥ d)
+    fallback = contact_frames(e3)[:, :, 0]
+    n1 = np.linalg.norm(e1, axis=1)
+    small = n1 <= 1e-9 * np.linalg.norm(t, axis=2).max(axis=1)
+    e1[small] = fallback[small]
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = cross(e3, e1)
+    alpha = np.einsum("cmk,ck->cm", t, e1)
+    beta = np.einsum("cmk,ck->cm", t, e2)
+    length = np.hypot(alpha, beta)
+    phi = np.arctan2(beta, alpha)
+    order = np.argsort(phi, axis=1)
+    sphi = np.take_along_axis(phi, order, axis=1)
+    gaps = np.diff(np.concatenate((sphi, sphi[:, :1] + 2 * np.pi), axis=1), axis=1)
+    big = np.argmax(gaps, axis=1)
+    rows = np.arange(t.shape[0])
+    # pointed sector: the largest angular gap exceeds π and no torque vanishes
+    pointed = (gaps[rows, big] > np.pi + 1e-9) & (length.min(axis=1) > 1e-12 * length.max(axis=1))
+    first = order[rows, (big + 1) % m]  # the ray after the gap, going counter-clockwise
+    last = order[rows, big]  # the ray before the gap
+    kept = [t[pointed, :, :][np.arange(int(pointed.sum())), first[pointed]],
+            t[pointed, :, :][np.arange(int(pointed.sum())), last[pointed]],
+            t[~pointed].reshape(-1, 3)]
+    return np.concatenate(kept, axis=0)
+
+
+def condition_16(torques: np.ndarray, arms: np.ndarray | None = None, tol: float = TOL16) -> bool:
+    """Condition (16): the origin lies strictly inside conv(t_ij), i.e. the t_ij span R³ positively.
+
+    Args:
+        torques: (c, m, 3) torques t_ij = d_i × v_ij of the contacts other than the
+            reduction contact (or (N, 3) for an unstructured set).
+        arms: (c, 3) the d_i, needed to prune large structured sets; None disables pruning.
+        tol: relative margin, see the module docstring.
+
+    Returns:
+        True iff no plane through the origin has every torque on one side (within tol).
+    """
+    t = np.asarray(torques, dtype=float)
+    if t.ndim == 3 and arms is not None and t.shape[0] * t.shape[1] > _DIRECT_MAX:
+        t = _sector_extremes(t, np.asarray(arms, dtype=float))
+    return _positively_span(t.reshape(-1, 3), tol)
+
+
+# --------------------------------------------------------------------------- the paper's LP
+
+
+@dataclasses.dataclass
+class ForceClosureResult:
+    """Outcome of the paper's FC test (Algorithm 1).
+
+    Attributes:
+        force_closure: True iff the grasp is FC (for the linearized cones).
+        q_lp: Q_LP = fᵀx* (dimensionless with ``"normal"`` edges); +inf when not FC.
+        condition_16: whether (16) holds (False also when n < 3, where it is not tested).
+        failed: None, or which step failed: ``"too_few_contacts"``, ``"condition_16"``,
+            ``"lp_infeasible"``.
+        lp_status: the solver's status (a ``SolutionResult`` name), or ``"not_solved"``.
+        solver: ``"clarabel"`` or ``"clp"``.
+        time_s: wall time of the whole test [s].
+        x: (n*m,) optimal coefficients x* (row i*m + j), or None when not solved or infeasible.
+    """
+
+    force_closure: bool
+    q_lp: float
+    condition_16: bool
+    failed: str | None
+    lp_status: str
+    solver: str
+    time_s: float
+    x: np.ndarray | None = None
+
+
+class ForceClosureLP:
+    """The LP (14)-(15) for n contacts and m edges, built once and updated in place.
+
+    Args:
+        n: number of contacts (>= 1).
+        m: number of cone edges (>= 3).
+        solver: ``"clarabel"`` (interior point, as in the paper; default) or ``"clp"``.
+    """
+
+    def __init__(self, n: int, m: int, solver: str = "clarabel"):
+        if n < 1 or m < 3:
+            raise InputError(f"ForceClosureLP needs n >= 1 and m >= 3, got n={n}, m={m}")
+        self.n, self.m, self.solver = int(n), int(m), solver
+        self._solver = _make_solver(solver)
+        size = self.n * self.m
+        self.prog = MathematicalProgram()
+        self.x = self.prog.NewContinuousVariables(size, "x")
+        self._eq = self.prog.AddLinearEqualityConstraint(np.zeros((6, size)), np.zeros(6), self.x).evaluator()
+        self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
+        self._cost = self.prog.AddLinearCost(np.ones(size), 0.0, self.x).evaluator()
+        self._k = None
+        self._A = np.zeros((6, size))
+        self._b = np.zeros(6)
+
+    def _set_reduction_point(self, k: int) -> None:
+        if k != self._k:
+            f = np.ones(self.n * self.m)
+            f[k * self.m:(k + 1) * self.m] = self.n
+            self._cost.UpdateCoefficients(f, 0.0)
+            self._k = k
+
+    def solve(
+        self,
+        points,
+        normals,
+        mu: float,
+        *,
+        reduction_point: int = 0,
+        radius: float = 1.0,
+        scaling: str = "normal",
+        frames=None,
+        validate: bool = True,
+    ) -> ForceClosureResult:
+        """Runs Algorithm 1 on one contact set.
+
+        Args:
+            points: (n, 3) contact points p_OC [m].
+            normals: (n, 3) inward normals n_OC.
+            mu: Coulomb friction coefficient (> 0).
+            reduction_point: index k of the contact playing c_1 (0-based).
+            radius: torque radius r [m] (does not change the result, only the conditioning).
+            scaling: edge scaling, ``"normal"`` (eq. 2) or ``"unit"``.
+            frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
+            validate: check the inputs (set False on a hot path with trusted data).
+
+        Returns:
+            A :class:`ForceClosureResult`.
+
+        Raises:
+            InputError: bad input (when ``validate``).
+            SolverError: the solver ended neither optimal nor infeasible.
+        """
+        start = time.perf_counter()
+        n, m = self.n, self.m
+        if validate:
+            points, normals = validate_contacts(points, normals, mu, m, radius=radius)
+            _check_scaling(scaling)
+            if points.shape[0] != n:
+                raise InputError(f"this ForceClosureLP is for n={n} contacts, got {points.shape[0]}")
+            if not (isinstance(reduction_point, (int, np.integer)) and 0 <= reduction_point < n):
+                raise InputError(f"reduction_point must be an integer in [0, {n - 1}], got {reduction_point!r}")
+            if frames is not None:
+                frames = _check_frames(frames, normals)
+        else:
+            points = np.asarray(points, dtype=float)
+            normals = np.asarray(normals, dtype=float)
+        k = int(reduction_point)
+        if n < 3:
+            return ForceClosureResult(False, math.inf, False, "too_few_contacts", "not_solved", self.solver,
+                                      time.perf_counter() - start)
+        v = friction_cone_edges(normals, mu, m, scaling, frames=frames, validate=False)  # (n, m, 3)
+        d = (points - points[k]) / radius
+        t = cross(d[:, None, :], v)  # (n, m, 3); row k is zero
+        others = np.r_[0:k, k + 1:n]
+        if not condition_16(t[others], d[others]):
+            return ForceClosureResult(False, math.inf, False, "condition_16", "not_solved", self.solver,
+                                      time.perf_counter() - start)
+        A = self._A
+        A[:3] = v.reshape(-1, 3).T
+        A[3:] = t.reshape(-1, 3).T
+        z = normals[k]
+        self._b[:3] = -z / math.sqrt(float(z @ z))
+        self._eq.UpdateCoefficients(A, self._b)
+        self._set_reduction_point(k)
+        result = self._solver.Solve(self.prog, None, None)
+        status = result.get_solution_result()
+        if status == SolutionResult.kSolutionFound:
+            return ForceClosureResult(True, float(result.get_optimal_cost()), True, None, _status_name(status),
+                                      self.solver, time.perf_counter() - start, result.get_x_val())
+        if status in _INFEASIBLE:
+            return ForceClosureResult(False, math.inf, True, "lp_infeasible", _status_name(status), self.solver,
+                                      time.perf_counter() - start)
+        raise SolverError(f"{self.solver} ended with {_status_name(status)} on the FC LP (n={n}, m={m}); "
+                          f"try solver='clp' or another m")
+
+
+_LP_CACHE: dict[tuple[int, int, str], ForceClosureLP] = {}
+
+
+def force_closure(
+    points,
+    normals,
+    mu: float,
+    edges: int = 8,
+    *,
+    reduction_point: int = 0,
+    radius: float = 1.0,
+    scaling: str = "normal",
+    solver: str = "clarabel",
+    frames=None,
+    validate: bool = True,
+) -> ForceClosureResult:
+    """The paper's FC test (Algorithm 1) with a program cached per (n, m, solver).
+
+    Args:
+        points: (n, 3) contact points p_OC [m].
+        normals: (n, 3) inward normals n_OC.
+        mu: Coulomb friction coefficient (> 0).
+        edges: number m of cone edges (>= 3).
+        reduction_point: index k of the contact playing c_1 (0-based; default the first).
+        radius: torque radius r [m].
+        scaling: ``"normal"`` (eq. 2, default) or ``"unit"``.
+        solver: ``"clarabel"`` (default) or ``"clp"``.
+        frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
+        validate: check the inputs (set False on a hot path with trusted data).
+
+    Returns:
+        A :class:`ForceClosureResult`.
+    """
+    if validate:
+        points, normals = validate_contacts(points, normals, mu, edges, radius=radius)
+    n = len(points)
+    key = (n, int(edges), solver)
+    lp = _LP_CACHE.get(key)
+    if lp is None:
+        if n == 0:
+            raise InputError("no contacts given; pass at least one point and normal")
+        lp = _LP_CACHE[key] = ForceClosureLP(n, int(edges), solver)
+    return lp.solve(points, normals, mu, reduction_point=reduction_point, radius=radius, scaling=scaling,
+                    frames=frames, validate=validate)
+
+
+# --------------------------------------------------------------------------- baselines
+
+
+def hull_force_closure(wrenches, *, tol: float = 1e-7) -> bool:
+    """The standard test: the origin lies strictly inside conv(w_ij) (qhull, ``QJ``).
+
+    Args:
+        wrenches: (N, 6) primitive wrenches.
+        tol: the origin must be more than this far inside every facet (wrench units);
+            well above qhull's joggle (~1e-9).
+
+    Returns:
+        True iff r_ball(wrenches) > tol.
+    """
+    from drake_grasp.metrics import r_ball
+
+    return r_ball(wrenches, tol=tol) > 0.0
+
+
+class RayShootingLP:
+    """Liu's ray-shooting LP (Liu 2000) for N primitive wrenches, built once and updated in place.
+
+    With P the centroid of the w_ij (an interior point of their hull when they span R⁶),
+    solve ``max (-P)·y  s.t.  (w_ij - P)·y <= 1`` (6 variables, N inequalities). The optimum
+    z* is the gauge of the origin O in conv(w_ij) - P, so O is strictly inside the hull iff
+    z* < 1. A rank check (rank W = 6) comes first, as in Liu; an unbounded LP means not FC.
+
+    Args:
+        count: number N = n*m of wrenches.
+        solver: ``"clarabel"`` (default) or ``"clp"``.
+        tol: FC iff z* < 1 - tol.
+    """
+
+    def __init__(self, count: int, solver: str = "clarabel", tol: float = 1e-7):
+        self.count, self.solver, self.tol = int(count), solver, tol
+        self._solver = _make_solver(solver)
+        self.prog = MathematicalProgram()
+        self.y = self.prog.NewContinuousVariables(6, "y")
+        self._ub = np.ones(self.count)
+        self._lb = np.full(self.count, -np.inf)
+        self._con = self.prog.AddLinearConstraint(np.zeros((self.count, 6)), self._lb, self._ub, self.y).evaluator()
+        self._cost = self.prog.AddLinearCost(np.zeros(6), 0.0, self.y).evaluator()
+        self.last_status = "not_solved"
+
+    def solve(self, wrenches) -> bool:
+        """Returns True iff the (N, 6) wrenches are in force closure."""
+        w = np.asarray(wrenches, dtype=float)
+        if np.linalg.matrix_rank(w) < 6:
+            self.last_status = "rank_deficient"
+            return False
+        center = w.mean(axis=0)
+        self._con.UpdateCoefficients(w - center, self._lb, self._ub)
+        self._cost.UpdateCoefficients(center, 0.0)  # min P·y = -max (-P)·y
+        result = self._solver.Solve(self.prog, None, None)
+        status = result.get_solution_result()
+        self.last_status = _status_name(status)
+        if status == SolutionResult.kSolutionFound:
+            return -result.get_optimal_cost() < 1.0 - self.tol
+        if status in _UNBOUNDED:
+            return False
+        raise SolverError(f"{self.solver} ended with {self.last_status} on the ray-shooting LP (N={self.count})")
+
+
+_RAY_CACHE: dict[tuple[int, str], RayShootingLP] = {}
+
+
+def ray_shooting_force_closure(wrenches, solver: str = "clarabel") -> bool:
+    """Liu's ray-shooting qualitative test (see :class:`RayShootingLP`), cached per (N, solver).
+
+    Args:
+        wrenches: (N, 6) primitive wrenches.
+        solver: ``"clarabel"`` (default) or ``"clp"``.
+    """
+    w = np.asarray(wrenches, dtype=float)
+    if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
+        raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
+    key = (w.shape[0], solver)
+    lp = _RAY_CACHE.get(key)
+    if lp is None:
+        lp = _RAY_CACHE[key] = RayShootingLP(w.shape[0], solver)
+    return lp.solve(w)
+
+
+def exact_force_closure(
+    points,
+    normals,
+    mu: float,
+    *,
+    center=None,
+    radius: float = 1.0,
+    tol: float = 1e-7,
+    return_margin: bool = False,
+):
+    """Force closure with the true quadratic Coulomb cones (eq. 1), as an SOCP (Clarabel).
+
+    FC iff the grasp matrix G (6 × 3n) has rank 6 and an internal force exists strictly
+    inside every cone: ``max s  s.t.  G f = 0, Σ f_iz = 1, |(f_ix, f_iy)| <= mu f_iz - s``
+    has s* > tol (forces in contact-frame coordinates).
+
+    Args:
+        points: (n, 3) contact points p_OC [m].
+        normals: (n, 3) inward normals n_OC.
+        mu: Coulomb friction coefficient (> 0).
+        center: (3,) torque origin [m], default the coordinate origin.
+        radius: torque radius [m].
+        tol: margin s* must exceed this.
+        return_margin: also return s* (-inf when infeasible).
+
+    Returns:
+        bool, or (bool, s*) with ``return_margin``.
+    """
+    points, normals = validate_contacts(points, normals, mu, radius=radius)
+    n = points.shape[0]
+    frames = contact_frames(normals)  # (n, 3, 3)
+    arm = points if center is None else points - np.asarray(center, dtype=float)
+    arm = arm / radius
+    G = np.zeros((6, 3 * n))
+    for i in range(n):
+        G[:3, 3 * i:3 * i + 3] = frames[i]
+        G[3:, 3 * i:3 * i + 3] = cross(arm[i], frames[i].T).T  # columns p × x, p × y, p × z
+    if n < 3 or np.linalg.matrix_rank(G) < 6:
+        return (False, -math.inf) if return_margin else False
+    prog = MathematicalProgram()
+    f = prog.NewContinuousVariables(3 * n, "f")
+    s = prog.NewContinuousVariables(1, "s")
+    prog.AddLinearEqualityConstraint(G, np.zeros(6), f)
+    prog.AddLinearEqualityConstraint(np.tile([0.0, 0.0, 1.0], n)[None, :], [1.0], f)
+    for i in range(n):
+        # (mu f_z - s, f_x, f_y) in the Lorentz cone
+        A = np.array([[0.0, 0.0, mu, -1.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+        prog.AddLorentzConeConstraint(A, np.zeros(3), np.r_[f[3 * i:3 * i + 3], s])
+    prog.AddLinearCost(-s[0])
+    result = ClarabelSolver().Solve(prog, None, None)
+    status = result.get_solution_result()
+    if status == SolutionResult.kSolutionFound:
+        margin = float(result.GetSolution(s)[0])
+    elif status in _INFEASIBLE:
+        margin = -math.inf
+    else:
+        raise SolverError(f"clarabel ended with {_status_name(status)} on the exact FC SOCP (n={n})")
+    ok = margin > tol
+    return (ok, margin) if return_margin else ok
+

@@ -1,0 +1,291 @@
+"""Hard-finger contacts: friction-cone linearization, primitive wrenches, central axes.
+
+This is §3 of Bounab, Labed & Sidobre. A contact C_i has a point ``p_OC`` and an *inward*
+unit normal ``n_OC`` (the paper's ``z_i``), both in the object frame O. Its Coulomb cone
+``sqrt(f_x² + f_y²) <= mu f_z`` (eq. 1) is replaced by the m inscribed edges (eq. 2)
+
+    s_ij = (mu cos θ_j, mu sin θ_j, 1),   θ_j = 2π j / m,   j = 0 .. m-1,
+
+in the contact frame ``(x_i, y_i, z_i)``, so the first edge lies along ``x_i``. Two edge
+scalings are offered:
+
+* ``"normal"`` (default): ``s_ij · z_i = 1`` exactly as eq. 2 states; the sum of the
+  coefficients ``a_ij`` is then the normal force.
+* ``"unit"``: the same directions, scaled to unit length (``s_ij / sqrt(1 + mu²)``); the
+  sum of the coefficients bounds the force magnitude (the Ferrari–Canny "L1" convention).
+
+The primitive wrenches (eq. 4) are ``w_ij = [v_ij, (p_i - center) × v_ij / radius]`` with
+``v_ij = R_OC_i s_ij``. Torques are divided by ``radius`` (the object's largest radius from
+its centre of mass) so that the wrench space is scale-free.
+
+Contact-frame convention (the paper does not give ``T_i``): ``z = n_OC / |n_OC|``; the helper
+axis is the object-frame axis ``e_k`` with the smallest ``|z_k|`` (first one on ties);
+``x = normalize(e_k - (e_k · z) z)``; ``y = z × x``. For normals along object axes, x is
+therefore an object axis, and for ``m`` divisible by 4 the edge set does not depend on which.
+
+Every function here takes plain arrays and needs only numpy. Shapes are given as
+``(n, 3)``; units are SI (points in metres, forces in newtons per unit coefficient).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_grasp.errors import InputError
+
+__all__ = [
+    "EDGE_SCALINGS",
+    "CentralAxis",
+    "central_axis",
+    "contact_frames",
+    "cross",
+    "friction_cone_edges",
+    "primitive_wrenches",
+    "validate_contacts",
+]
+
+EDGE_SCALINGS = ("normal", "unit")
+
+# Cached unit-circle tables, one per (m, scaling, mu) would be too many; cache per m only.
+_CIRCLES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _circle(m: int) -> tuple[np.ndarray, np.ndarray]:
+    table = _CIRCLES.get(m)
+    if table is None:
+        theta = 2.0 * np.pi * np.arange(m) / m
+        table = (np.cos(theta), np.sin(theta))
+        _CIRCLES[m] = table
+    return table
+
+
+def validate_contacts(points, normals=None, mu=None, edges=None, *, radius=None):
+    """Checks contact data at the API boundary and returns it as float arrays.
+
+    Args:
+        points: (n, 3) contact points p_OC [m].
+        normals: (n, 3) inward normals n_OC (any nonzero length), or None to skip.
+        mu: friction coefficient, must be finite and > 0, or None to skip.
+        edges: number m of cone edges, an integer >= 3, or None to skip.
+        radius: torque radius [m], finite and > 0, or None to skip.
+
+    Returns:
+        (points, normals) as float64 arrays (normals None if not given).
+
+    Raises:
+        InputError: naming the first bad value and how to fix it.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise InputError(f"points must have shape (n, 3), got {p.shape}; pass one [x, y, z] per contact")
+    if not np.all(np.isfinite(p)):
+        raise InputError("points contain NaN or inf; every contact point must be finite")
+    nrm = None
+    if normals is not None:
+        nrm = np.asarray(normals, dtype=float)
+        if nrm.shape != p.shape:
+            raise InputError(f"normals must have the shape of points {p.shape}, got {nrm.shape}; pass one normal per contact")
+        if not np.all(np.isfinite(nrm)):
+            raise InputError("normals contain NaN or inf; every normal must be finite")
+        lengths = np.linalg.norm(nrm, axis=1)
+        bad = np.flatnonzero(lengths < 1e-12)
+        if bad.size:
+            raise InputError(f"normal {int(bad[0])} has zero length; give a nonzero inward normal for each contact")
+    if mu is not None:
+        if not isinstance(mu, (int, float, np.floating, np.integer)) or not math.isfinite(mu) or mu <= 0:
+            raise InputError(f"mu must be a finite number > 0, got {mu!r}")
+    if edges is not None:
+        if isinstance(edges, bool) or not isinstance(edges, (int, np.integer)) or edges < 3:
+            raise InputError(f"edges (m) must be an integer >= 3, got {edges!r}")
+    if radius is not None:
+        if not isinstance(radius, (int, float, np.floating, np.integer)) or not math.isfinite(radius) or radius <= 0:
+            raise InputError(f"radius must be a finite number > 0 [m], got {radius!r}")
+    return p, nrm
+
+
+def _check_scaling(scaling: str) -> None:
+    if scaling not in EDGE_SCALINGS:
+        raise InputError(f"scaling must be one of {EDGE_SCALINGS}, got {scaling!r}")
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis with broadcasting; several times faster than np.cross on small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+def contact_frames(normals) -> np.ndarray:
+    """Returns the contact frames R_OC_i, one rotation per contact.
+
+    Args:
+        normals: (n, 3) inward normals n_OC, nonzero (normalized here).
+
+    Returns:
+        (n, 3, 3) rotation matrices whose columns are (x_i, y_i, z_i) in O, with
+        z_i = n_OC_i / |n_OC_i| and x_i built from the object axis least aligned with z_i
+        (see the module docstring).
+    """
+    z = np.asarray(normals, dtype=float)
+    z = z / np.sqrt(np.einsum("ij,ij->i", z, z))[:, None]
+    rows = np.arange(z.shape[0])
+    k = np.argmin(np.abs(z), axis=1)
+    # x = e_k - z_k z, normalized (|x|² = 1 - z_k²).
+    zk = z[rows, k]
+    x = -zk[:, None] * z
+    x[rows, k] += 1.0
+    x /= np.sqrt(1.0 - zk * zk)[:, None]
+    frames = np.empty((z.shape[0], 3, 3))
+    frames[:, :, 0] = x
+    frames[:, :, 1] = cross(z, x)
+    frames[:, :, 2] = z
+    return frames
+
+
+def _check_frames(frames, normals) -> np.ndarray:
+    R = np.asarray(frames, dtype=float)
+    n = normals.shape[0]
+    if R.shape != (n, 3, 3) or not np.all(np.isfinite(R)):
+        raise InputError(f"frames must be a finite (n, 3, 3) array with n={n}, got shape {R.shape}")
+    if not np.allclose(np.matmul(R.transpose(0, 2, 1), R), np.eye(3), atol=1e-9):
+        raise InputError("frames must be rotation matrices (orthonormal columns x, y, z)")
+    z = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    if not np.allclose(R[:, :, 2], z, atol=1e-9):
+        raise InputError("each frame's z column must be the unit inward normal n_OC")
+    return R
+
+
+def friction_cone_edges(
+    normals, mu: float, edges: int = 8, scaling: str = "normal", *, frames=None, validate: bool = True
+) -> np.ndarray:
+    """Returns the inscribed edges v_ij = R_OC_i s_ij of the linearized Coulomb cones (eq. 2).
+
+    Args:
+        normals: (n, 3) inward normals n_OC.
+        mu: Coulomb friction coefficient (> 0).
+        edges: number m of edges per cone (>= 3); the first is along the frame's x axis.
+        scaling: ``"normal"`` (s_ij · z_i = 1, eq. 2) or ``"unit"`` (unit-length edges).
+        frames: optional (n, 3, 3) contact frames R_OC_i (columns x, y, z with z the unit
+            inward normal) to use instead of :func:`contact_frames`; pass frames that move
+            with the grasp to make the edges follow a rigid motion exactly.
+        validate: check the inputs (set False on a hot path with trusted data).
+
+    Returns:
+        (n, m, 3) edge vectors in the object frame O.
+    """
+    if validate:
+        _, normals = validate_contacts(np.zeros_like(np.asarray(normals, dtype=float)), normals, mu, edges)
+        _check_scaling(scaling)
+        if frames is not None:
+            frames = _check_frames(frames, normals)
+    if frames is None:
+        frames = contact_frames(normals)
+    cos, sin = _circle(int(edges))
+    # s_j in the contact frame, (m, 3).
+    s = np.empty((int(edges), 3))
+    s[:, 0] = mu * cos
+    s[:, 1] = mu * sin
+    s[:, 2] = 1.0
+    if scaling == "unit":
+        s /= math.sqrt(1.0 + mu * mu)
+    # v_ij = R_i s_j, i.e. v_i = s R_iᵀ  ->  (n, m, 3)
+    return np.matmul(s, frames.transpose(0, 2, 1))
+
+
+def primitive_wrenches(
+    points,
+    normals,
+    mu: float,
+    edges: int = 8,
+    *,
+    center=None,
+    radius: float = 1.0,
+    scaling: str = "normal",
+    frames=None,
+    validate: bool = True,
+) -> np.ndarray:
+    """Returns the primitive contact wrenches w_ij (eq. 4) about ``center``.
+
+    Args:
+        points: (n, 3) contact points p_OC [m].
+        normals: (n, 3) inward normals n_OC.
+        mu: Coulomb friction coefficient (> 0).
+        edges: number m of cone edges (>= 3).
+        center: (3,) torque origin [m] (the object's centre of mass); None means the origin
+            of the coordinates.
+        radius: torques are divided by this length [m] (the object's largest radius from the
+            centre of mass; 1 for a bare contact set).
+        scaling: ``"normal"`` or ``"unit"``, see :func:`friction_cone_edges`.
+        frames: optional (n, 3, 3) contact frames, see :func:`friction_cone_edges`.
+        validate: check the inputs (set False on a hot path with trusted data).
+
+    Returns:
+        (n*m, 6) wrenches [force; torque / radius], row i*m + j for contact i, edge j.
+    """
+    if validate:
+        points, normals = validate_contacts(points, normals, mu, edges, radius=radius)
+        _check_scaling(scaling)
+        if frames is not None:
+            frames = _check_frames(frames, normals)
+    else:
+        points = np.asarray(points, dtype=float)
+    v = friction_cone_edges(normals, mu, edges, scaling, frames=frames, validate=False)
+    arm = points if center is None else points - np.asarray(center, dtype=float)
+    if radius != 1.0:
+        arm = arm / radius
+    n, m = v.shape[0], v.shape[1]
+    w = np.empty((n, m, 6))
+    w[:, :, :3] = v
+    w[:, :, 3:] = cross(arm[:, None, :], v)
+    return w.reshape(n * m, 6)
+
+
+@dataclasses.dataclass(frozen=True)
+class CentralAxis:
+    """The central axis of a wrench (Poinsot; eq. 7-8), in the frame the wrench is given in.
+
+    Attributes:
+        point: (3,) the point I = f × t / |f|² of the axis closest to the torque origin [m].
+        direction: (3,) unit vector along the force f.
+        pitch_torque: (3,) torque about the axis, t_I = (f · t) f / |f|² (eq. 8).
+    """
+
+    point: np.ndarray
+    direction: np.ndarray
+    pitch_torque: np.ndarray
+
+    @property
+    def pitch(self) -> float:
+        """Pitch (f · t) / |f|² [m]: the torque along the axis per unit force."""
+        return float(np.dot(self.pitch_torque, self.direction))
+
+
+def central_axis(wrench) -> CentralAxis:
+    """Returns the central axis Δ of a wrench (eq. 7-8).
+
+    Args:
+        wrench: (6,) [f; t], force and torque about the frame's origin (unscaled torque for
+            the point to be in metres).
+
+    Returns:
+        The :class:`CentralAxis` ``{I + λ f}``.
+
+    Raises:
+        InputError: the wrench is not 6 finite numbers, or its force is zero (a pure couple
+            has no central axis).
+    """
+    w = np.asarray(wrench, dtype=float)
+    if w.shape != (6,) or not np.all(np.isfinite(w)):
+        raise InputError(f"wrench must be 6 finite numbers [f; t], got shape {w.shape}")
+    f, t = w[:3], w[3:]
+    ff = float(f @ f)
+    if ff <= 1e-300:
+        raise InputError("wrench has zero force; a pure couple has no central axis")
+    return CentralAxis(point=cross(f, t) / ff, direction=f / math.sqrt(ff), pitch_torque=(f @ t) / ff * f)

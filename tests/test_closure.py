@@ -1,0 +1,246 @@
+"""The paper's FC test (Algorithm 1) and its baselines (drake_grasp.closure)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+from drake_grasp.closure import (
+    ForceClosureLP,
+    _positively_span,
+    condition_16,
+    exact_force_closure,
+    force_closure,
+    hull_force_closure,
+    ray_shooting_force_closure,
+)
+from drake_grasp.contacts import contact_frames, friction_cone_edges, primitive_wrenches
+from drake_grasp.errors import InputError
+
+# Liu's example, paper §3.2.1 (Table 1, grasp 1)
+LIU_POINTS = np.array([[2, 0, 0], [0, 1.5, 0], [0, 0, 2], [1.2, -2, 0]], dtype=float)
+LIU_NORMALS = np.array([[-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
+
+
+def random_grasp(rng, n=None):
+    """Points in [-1, 1]³, normals aimed near the centre plus noise (about half are FC)."""
+    n = int(rng.integers(3, 9)) if n is None else n
+    points = rng.uniform(-1.0, 1.0, size=(n, 3))
+    normals = rng.normal(scale=0.3, size=3) - points
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals += rng.normal(scale=0.4, size=(n, 3))
+    return points, normals, float(rng.uniform(0.1, 1.5)), int(rng.choice([4, 8, 16]))
+
+
+def linprog_q(points, normals, mu, m, k, scaling="normal"):
+    """Q_LP of (14)-(15) built independently and solved by HiGHS (inf when infeasible)."""
+    n = len(points)
+    v = friction_cone_edges(normals, mu, m, scaling)
+    d = points - points[k]
+    t = np.cross(d[:, None, :], v)
+    A = np.vstack([v.reshape(-1, 3).T, t.reshape(-1, 3).T])
+    z = normals[k] / np.linalg.norm(normals[k])
+    f = np.ones(n * m)
+    f[k * m:(k + 1) * m] = n
+    res = linprog(f, A_eq=A, b_eq=np.r_[-z, 0, 0, 0], bounds=(0, None), method="highs")
+    return res.fun if res.status == 0 else math.inf
+
+
+# ----------------------------------------------------------------- the paper's examples
+
+
+@pytest.mark.parametrize("m", [8, 12, 16, 20, 50])
+def test_liu_example_not_fc_at_mu_03_and_fc_at_mu_05_by_all_tests(m):
+    for mu, expected in [(0.3, False), (0.5, True)]:
+        w = primitive_wrenches(LIU_POINTS, LIU_NORMALS, mu, m)
+        assert force_closure(LIU_POINTS, LIU_NORMALS, mu, m).force_closure is expected
+        assert hull_force_closure(w) is expected
+        assert ray_shooting_force_closure(w) is expected
+        assert ray_shooting_force_closure(w, solver="clp") is expected
+        assert exact_force_closure(LIU_POINTS, LIU_NORMALS, mu) is expected
+
+
+def test_liu_example_at_mu_03_fails_in_the_lp_not_in_condition_16():
+    result = force_closure(LIU_POINTS, LIU_NORMALS, 0.3, 8)
+    assert (result.condition_16, result.failed, result.q_lp) == (True, "lp_infeasible", math.inf)
+    assert result.lp_status == "kInfeasibleConstraints"
+
+
+def test_table_1_grasp_1_q_lp_is_reproduced_with_20_unit_edges():
+    # Paper Table 1: Q_LP at reduction points c1..c4. Reproduced (to all 3 printed decimals)
+    # by mu = 0.5, m = 20, unit-length edges, first edge along an object axis; Q_LP does
+    # not depend on the torque radius. With s·z = 1 edges the values are sqrt(1.25) smaller.
+    paper = [7.758, 12.443, 8.562, 3.109]
+    for k, expected in enumerate(paper):
+        unit = force_closure(LIU_POINTS, LIU_NORMALS, 0.5, 20, reduction_point=k, scaling="unit").q_lp
+        normal = force_closure(LIU_POINTS, LIU_NORMALS, 0.5, 20, reduction_point=k).q_lp
+        assert round(unit, 3) == expected
+        assert unit == pytest.approx(normal * math.sqrt(1.25), rel=1e-6)
+    assert np.mean(paper) == pytest.approx(7.968, abs=5e-4)  # the table's "Average" column
+
+
+# ----------------------------------------------------------------- structure of the test
+
+
+def test_fewer_than_three_contacts_are_never_fc():
+    points = np.array([[1.0, 0, 0], [-1.0, 0, 0]])
+    normals = -points
+    result = force_closure(points, normals, 1.0, 8)
+    assert (result.force_closure, result.failed, result.q_lp) == (False, "too_few_contacts", math.inf)
+    # the hull test agrees: two hard fingers cannot resist a torque about their common line
+    assert not hull_force_closure(primitive_wrenches(points, normals, 1.0, 8))
+
+
+def test_collinear_contacts_fail_condition_16():
+    points = np.array([[x, 0.0, 0.0] for x in (-1.0, -0.3, 0.4, 1.0)])
+    normals = np.array([[1, 0, 0], [0, 1, 0], [0, -1, 1], [-1, 0, 0]], dtype=float)
+    result = force_closure(points, normals, 1.0, 8)
+    assert (result.force_closure, result.condition_16, result.failed) == (False, False, "condition_16")
+    assert not hull_force_closure(primitive_wrenches(points, normals, 1.0, 8))
+
+
+def test_positively_span_matches_qhull_in_3d():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        t = rng.normal(size=(int(rng.integers(4, 15)), 3)) + rng.normal(size=3) * rng.uniform(0, 3)
+        hull = ConvexHull(t)
+        inside = bool(np.all(hull.equations[:, -1] < -1e-9))
+        assert _positively_span(t, 1e-9) is inside
+
+
+def test_condition_16_pruning_keeps_the_answer():
+    # > 40 torques triggers the per-contact sector pruning; compare with the unpruned check
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        points, normals, mu, _ = random_grasp(rng)
+        m = 16
+        v = friction_cone_edges(normals, mu, m)
+        d = points - points[0]
+        t = np.cross(d[:, None, :], v)[1:]
+        assert condition_16(t, d[1:]) is _positively_span(t.reshape(-1, 3), 1e-9)
+
+
+def test_result_fields_and_solvers():
+    for solver in ("clarabel", "clp"):
+        result = force_closure(LIU_POINTS, LIU_NORMALS, 0.5, 8, solver=solver)
+        assert result.force_closure and result.condition_16 and result.failed is None
+        assert result.solver == solver and result.lp_status == "kSolutionFound" and result.time_s > 0
+        f = np.r_[np.full(8, 4.0), np.ones(24)]
+        assert f @ result.x == pytest.approx(result.q_lp, rel=1e-6)
+        assert np.all(result.x >= -1e-8)
+
+
+def test_program_is_reused_and_reduction_point_switches():
+    lp = ForceClosureLP(4, 12)
+    prog = lp.prog
+    values = [lp.solve(LIU_POINTS, LIU_NORMALS, 0.5, reduction_point=k).q_lp for k in (0, 1, 0)]
+    assert lp.prog is prog
+    assert values[0] == values[2] != values[1]
+    with pytest.raises(InputError, match="reduction_point"):
+        lp.solve(LIU_POINTS, LIU_NORMALS, 0.5, reduction_point=4)
+    with pytest.raises(InputError, match="n=4"):
+        lp.solve(LIU_POINTS[:3], LIU_NORMALS[:3], 0.5)
+    with pytest.raises(InputError, match="solver"):
+        ForceClosureLP(4, 8, solver="gurobi-ish")
+
+
+# ----------------------------------------------------------------- independent checks
+
+
+def test_q_lp_matches_scipy_linprog():
+    rng = np.random.default_rng(11)
+    checked = 0
+    while checked < 40:
+        points, normals, mu, m = random_grasp(rng)
+        k = int(rng.integers(len(points)))
+        ref = linprog_q(points, normals, mu, m, k)
+        for solver in ("clarabel", "clp"):
+            result = force_closure(points, normals, mu, m, reduction_point=k, solver=solver)
+            if math.isinf(ref):
+                assert not result.force_closure
+            else:
+                assert result.q_lp == pytest.approx(ref, rel=1e-6)
+        checked += not math.isinf(ref)
+
+
+def test_q_lp_independent_of_torque_radius():
+    for radius in (0.01, 1.0, 37.0):
+        result = force_closure(LIU_POINTS, LIU_NORMALS, 0.5, 8, radius=radius)
+        assert result.q_lp == pytest.approx(linprog_q(LIU_POINTS, LIU_NORMALS, 0.5, 8, 0), rel=1e-6)
+
+
+def test_q_lp_invariant_under_rigid_motion():
+    rng = np.random.default_rng(5)
+    done = 0
+    while done < 10:
+        points, normals, mu, m = random_grasp(rng)
+        base = force_closure(points, normals, mu, m)
+        if not base.force_closure:
+            continue
+        R = Rotation.random(random_state=rng).as_matrix()
+        p = rng.normal(size=3) * 5
+        frames = R @ contact_frames(normals)  # the contact frames move with the grasp
+        moved = force_closure(points @ R.T + p, normals @ R.T, mu, m, frames=frames)
+        assert moved.q_lp == pytest.approx(base.q_lp, rel=1e-6)
+        # a pure translation keeps the default frames, hence Q_LP
+        shifted = force_closure(points + p, normals, mu, m)
+        assert shifted.q_lp == pytest.approx(base.q_lp, rel=1e-6)
+        done += 1
+
+
+def test_q_lp_unchanged_by_permuting_contacts_2_to_n():
+    rng = np.random.default_rng(6)
+    done = 0
+    while done < 10:
+        points, normals, mu, m = random_grasp(rng, n=6)
+        base = force_closure(points, normals, mu, m)
+        if not base.force_closure:
+            continue
+        order = np.r_[0, 1 + rng.permutation(5)]
+        permuted = force_closure(points[order], normals[order], mu, m)
+        assert permuted.q_lp == pytest.approx(base.q_lp, rel=1e-6)
+        done += 1
+
+
+def test_fc_is_monotone_in_mu():
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        points, normals, _, m = random_grasp(rng)
+        flags = [force_closure(points, normals, mu, m).force_closure for mu in np.linspace(0.05, 2.0, 12)]
+        assert flags == sorted(flags)  # False ... False True ... True
+
+
+def test_random_grasps_agree_with_hull_and_ray_shooting():
+    # a seeded subset for CI; benchmarks/fc_agreement.py runs 10,000 (results/fc_agreement.md)
+    rng = np.random.default_rng(0)
+    counts = {True: 0, False: 0}
+    for _ in range(600):
+        points, normals, mu, m = random_grasp(rng)
+        paper = force_closure(points, normals, mu, m).force_closure
+        w = primitive_wrenches(points, normals, mu, m)
+        assert paper is hull_force_closure(w) is ray_shooting_force_closure(w)
+        counts[paper] += 1
+    assert min(counts.values()) > 150  # both outcomes well represented
+
+
+def test_linearized_fc_implies_exact_fc_and_they_converge():
+    rng = np.random.default_rng(9)
+    grasps = [random_grasp(rng) for _ in range(120)]
+    exact = [exact_force_closure(p, n, mu) for p, n, mu, _ in grasps]
+    missed = {}
+    for m in (4, 8, 16, 64):
+        linear = [force_closure(p, n, mu, m).force_closure for p, n, mu, _ in grasps]
+        assert all(e for e, lin in zip(exact, linear) if lin)  # inscribed cones: lin FC => exact FC
+        missed[m] = sum(e and not lin for e, lin in zip(exact, linear))
+    assert missed[4] >= missed[8] >= missed[16] >= missed[64]  # m | 2m: the cones are nested
+    assert missed[4] > 0 and missed[64] <= 1
+
+
+def test_ray_shooting_rejects_rank_deficient_wrenches():
+    # wrenches spanning only 5 of the 6 dimensions can never be FC
+    w = np.vstack([np.eye(6)[:5], -np.eye(6)[:5]])
+    assert not ray_shooting_force_closure(w)
+    assert not hull_force_closure(w)
