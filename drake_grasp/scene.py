@@ -19,6 +19,7 @@ within range; the closest point of the union is that of the nearest piece.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -26,12 +27,16 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.common import MemoryFile
 from pydrake.geometry import (
+    Box,
+    Capsule,
     CollisionFilterDeclaration,
     Convex,
+    Cylinder,
     GeometrySet,
     InMemoryMesh,
     Mesh,
     QueryObject,
+    Sphere,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
@@ -85,6 +90,19 @@ def _face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
     normals = np.asarray(hull.face_normals, dtype=float)
     offsets = np.einsum("ij,ij->i", normals, np.asarray(hull.vertices)[hull.faces[:, 0]])
     return normals, offsets
+
+
+def _bounding_radius(shape) -> float:
+    """Radius of a ball about the geometry frame's origin containing a centred primitive."""
+    if isinstance(shape, Box):
+        return 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
+    if isinstance(shape, Cylinder):
+        return math.hypot(shape.radius(), 0.5 * shape.length())
+    if isinstance(shape, Capsule):
+        return shape.radius() + 0.5 * shape.length()
+    if isinstance(shape, Sphere):
+        return shape.radius()
+    return math.inf  # unknown shape: never prune
 
 
 def _obj_text(mesh) -> str:
@@ -166,6 +184,13 @@ class GraspScene:
         self._piece_of = {gid: k for k, gid in enumerate(self.object_geometry_ids)}
         self._env = frozenset(self.environment_geometry_ids)
         self._planes = [_face_planes(piece) for piece in obj.pieces]
+        centres, radii = [], []
+        for piece in obj.pieces:
+            v = np.asarray(piece.vertices, dtype=float)
+            c = 0.5 * (v.min(axis=0) + v.max(axis=0))
+            centres.append(c)
+            radii.append(np.linalg.norm(v - c, axis=1).max())
+        self._piece_centres, self._piece_radii = np.array(centres), np.array(radii)
 
         self.plant, self.scene_graph = plant, scene_graph
         self.diagram = builder.Build()
@@ -173,6 +198,8 @@ class GraspScene:
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self.scene_graph_context = scene_graph.GetMyContextFromRoot(self.context)
         self._query = scene_graph.get_query_output_port().Eval(self.scene_graph_context)
+        inspector = self._query.inspector()
+        self._geometry_radius = {g: _bounding_radius(inspector.GetShape(g)) for g in self._link_of}
         log.debug("GraspScene: %d object pieces, %d environment pieces, %d hand geometries",
                   len(self.object_geometry_ids), len(env_ids), len(self._link_of))
 
@@ -235,26 +262,40 @@ class GraspScene:
 
     def link_object_distance(self, link_name: str) -> float:
         """Minimum signed distance [m] between the link ``link_name`` and the object (negative:
-        penetration), computed exactly over all of the link's geometries and object pieces."""
+        penetration depth), exact over all of the link's geometries and the object's pieces.
+
+        Pieces are visited nearest bounding sphere first; a piece whose bounding-sphere gap
+        exceeds both 0 and the best distance so far cannot be closer and is skipped.
+        """
         ids = self.link_geometry_ids.get(link_name)
         if ids is None:
             raise InputError(f"link_name={link_name!r} is not a hand link; use one of {self.hand.link_names}")
-        query = self._query
-        return min(
-            query.ComputeSignedDistancePairClosestPoints(g, o).distance
-            for g in ids for o in self.object_geometry_ids
-        )
+        query, pieces = self._query, self.object_geometry_ids
+        best = math.inf
+        for g in ids:
+            if len(pieces) == 1:
+                best = min(best, query.ComputeSignedDistancePairClosestPoints(g, pieces[0]).distance)
+                continue
+            c = query.GetPoseInWorld(g).translation()
+            gaps = np.linalg.norm(self._piece_centres - c, axis=1) - self._piece_radii - self._geometry_radius[g]
+            for k in np.argsort(gaps):
+                if gaps[k] > best and gaps[k] > 0.0:
+                    break
+                best = min(best, query.ComputeSignedDistancePairClosestPoints(g, pieces[k]).distance)
+        return best
 
     def hand_object_collision(self) -> bool:
         """True if any hand geometry penetrates the object."""
+        if not self._query.HasCollisions():
+            return False
         if not self._env:
-            return self._query.HasCollisions()
+            return True
         piece_of = self._piece_of
         return any(p.id_A in piece_of or p.id_B in piece_of for p in self._query.ComputePointPairPenetration())
 
     def hand_in_collision_with_environment(self) -> bool:
         """True if any hand geometry penetrates an environment object (False without one)."""
-        if not self._env:
+        if not self._env or not self._query.HasCollisions():
             return False
         env = self._env
         return any(p.id_A in env or p.id_B in env for p in self._query.ComputePointPairPenetration())

@@ -189,3 +189,19 @@ def test_pair_order_does_not_change_the_result(cube_scene, monkeypatch):
         assert (d.link_name, d.piece, d.distance) == (e.link_name, e.piece, e.distance)
         for u, v in ((d.p_OC, e.p_OC), (d.n_OC, e.n_OC), (d.p_OL, e.p_OL)):
             np.testing.assert_allclose(u, v, atol=1e-12)
+
+
+def test_link_distance_on_many_pieces_equals_brute_force():
+    mug = load_object("mug")
+    s = GraspScene(mug)
+    rng = np.random.default_rng(3)
+    query = s.query_object()
+    for _ in range(12):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        X = RigidTransform(RotationMatrix.MakeFromOneVector(-u, 2), rng.uniform(0.2, 1.3) * mug.radius * u)
+        s.set_configuration(X, HandPosture(rng.uniform(0, math.pi), rng.uniform(0, 2.5, 3)))
+        for link in ("palm", "finger1_distal", "finger3_proximal"):
+            brute = min(query.ComputeSignedDistancePairClosestPoints(g, o).distance
+                        for g in s.link_geometry_ids[link] for o in s.object_geometry_ids)
+            assert s.link_object_distance(link) == pytest.approx(brute, abs=1e-12)
