@@ -220,16 +220,35 @@ class GraspViewer:
         if camera:
             self.look_at(np.zeros(3), self.scale)
 
-    def look_at(self, target, radius: float, *, tidy: bool = True) -> None:
-        """Aims the camera at a ball (target (3,) [m], radius [m]) from the front-right-above.
+    def look_at(self, target, radius: float, *, direction=(1.7, -2.4, 1.4),
+                tidy: bool = True) -> None:
+        """Aims the camera at ``target`` (3,) [m] from ``radius`` [m] times ``direction`` (3,).
 
         ``tidy`` hides Meshcat's 10 m grid and world axes, out of scale for hand-sized scenes.
         """
         target = np.asarray(target, float)
-        self.meshcat.SetCameraPose(target + radius * np.array([1.7, -2.4, 1.4]), target)
+        self.meshcat.SetCameraPose(target + radius * np.asarray(direction, float), target)
         if tidy:
             self.meshcat.SetProperty("/Grid", "visible", False)
             self.meshcat.SetProperty("/Axes", "visible", False)
+
+    def look_at_grasp(self, X_OH, target=(0.0, 0.0, 0.0)) -> None:
+        """Aims the camera at a grasp from the side, a little above and ahead of the palm.
+
+        The view direction is horizontal, 35° from the perpendicular to the approach axis z_H
+        toward the fingertips, raised by 25°; the distance fits the object and the palm.
+        """
+        X = X_OH.GetAsMatrix4() if isinstance(X_OH, RigidTransform) else np.asarray(X_OH, float)
+        z_H, up = X[:3, 2], np.array([0.0, 0.0, 1.0])
+        side = np.cross(z_H, up)
+        side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-6 else np.array([1.0, 0, 0])
+        ahead = z_H - (z_H @ up) * up
+        ahead = ahead / np.linalg.norm(ahead) if np.linalg.norm(ahead) > 1e-6 else np.zeros(3)
+        d = np.cos(np.radians(35)) * side + np.sin(np.radians(35)) * ahead
+        d = np.cos(np.radians(25)) * d / np.linalg.norm(d) + np.sin(np.radians(25)) * up
+        target = 0.5 * (np.asarray(target, float) + 0.5 * X[:3, 3])
+        self.look_at(target, 2.6 * max(self.scale, np.linalg.norm(X[:3, 3] - target) + 0.05),
+                     direction=d)
 
     def show_environment(self, environment, *, rgba: Rgba = ENVIRONMENT_RGBA) -> None:
         """Draws obstacles (GraspObjects whose meshes are already in frame O)."""
@@ -378,9 +397,14 @@ class GraspViewer:
         self.meshcat.SetProperty(self.path(name), "visible", True)
 
     def show_grasp(self, scene, grasp, *, mu: float = 1.0, edges: int = 8,
-                   name: str = "hand") -> None:
-        """Draws a SimulatedGrasp: the hand, its contacts, normals and friction cones."""
+                   name: str = "hand", camera: bool = True) -> None:
+        """Draws a SimulatedGrasp: the hand, its contacts, normals and friction cones.
+
+        ``camera`` aims the camera at it with :meth:`look_at_grasp`.
+        """
         self.show_hand(scene, grasp.X_OH, grasp.posture, name=name)
+        if camera:
+            self.look_at_grasp(grasp.X_OH)
         if grasp.contacts:
             self.show_contacts([c.p_OC for c in grasp.contacts], [c.n_OC for c in grasp.contacts],
                                mu=mu, edges=edges)

@@ -1,0 +1,105 @@
+"""Real-browser test: headless Chromium opens scene.html from disk, offline, and renders it.
+
+Needs Debian's ``chromium`` (``apt-get install chromium``; ``.ci/run`` installs it). Under
+CI=true a missing browser fails the test; elsewhere it is skipped with that instruction.
+The screenshot is compared with one of an empty Meshcat page rendered the same way: the
+scene must change a good part of the canvas, with many colours and the red/orange contact
+markers and cones, which a blank page, an error page or an empty scene do not have.
+"""
+
+import os
+from types import SimpleNamespace
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RotationMatrix
+
+import meshcat_html as mh
+from drake_grasp.hand import HandPosture
+from drake_grasp.objects import load_object
+from drake_grasp.scene import GraspScene
+from drake_grasp.viz import GraspViewer, find_chromium, screenshot_html, write_scene_html
+
+SIZE = (800, 600)
+TOP_BAR = 24  # [px] Meshcat's "Open Controls" bar, not the canvas
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    exe = find_chromium()
+    if exe is None:
+        message = "chromium not found: `apt-get install chromium` (or set $CHROMIUM) to run the browser test"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    return exe
+
+
+def _canvas(png) -> np.ndarray:
+    return mpimg.imread(png)[TOP_BAR:, :, :3].astype(float)
+
+
+def _rendered(img: np.ndarray, empty: np.ndarray) -> dict:
+    """Figures of a screenshot against the empty scene's: what the test thresholds."""
+    changed = np.abs(img - empty).max(axis=-1) > 0.06
+    mx, mn = img.max(axis=-1), img.min(axis=-1)
+    warm = (mx - mn > 0.35) & (img[..., 0] == mx)  # saturated red/orange: contacts, cones
+    q = np.round(img[changed] * 31).astype(int) @ np.array([1024, 32, 1])
+    return {"changed": float(changed.mean()), "warm": float(warm.mean()),
+            "colours": int(len(np.unique(q)))}
+
+
+CYLINDER_RADIUS = 0.022  # [m] of the shipped cylinder (44 mm x 180 mm)
+
+
+def hand_set_grasp(scene):
+    """A grasp set up by hand on the shipped cylinder: the palm 40 mm from its side, the
+    fingers closed until their tips touch it. Returns a SimulatedGrasp look-alike."""
+    X_OH = RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [CYLINDER_RADIUS + 0.04, 0, 0])
+    posture = HandPosture(0.0, np.full(3, 1.42), None)
+    scene.set_configuration(X_OH, posture)
+    touching = [d for d in scene.hand_object_signed_distances(0.005) if d.distance > -1e-3]
+    contacts = [SimpleNamespace(p_OC=d.p_OC, n_OC=d.n_OC, link=d.link_name) for d in touching]
+    return SimpleNamespace(X_OH=X_OH.GetAsMatrix4(), posture=posture, contacts=contacts)
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    obj = load_object("cylinder")
+    return obj, GraspScene(obj)
+
+
+@pytest.fixture(scope="module")
+def empty_png(chromium, cylinder, tmp_path_factory):
+    """The empty scene seen by the same camera (no grid, no axes, nothing drawn)."""
+    d = tmp_path_factory.mktemp("empty")
+    obj, scene = cylinder
+    viewer = GraspViewer(Meshcat(port=0), scale=obj.radius)
+    viewer.look_at_grasp(hand_set_grasp(scene).X_OH)
+    return screenshot_html(write_scene_html(d / "scene.html", viewer.meshcat), d / "empty.png",
+                           size=SIZE, chromium=chromium)
+
+
+def _hand_grasp_page(path, obj, scene):
+    grasp = hand_set_grasp(scene)
+    assert {c.link for c in grasp.contacts} == {f"finger{k}_distal" for k in (1, 2, 3)}
+    viewer = GraspViewer(Meshcat(port=0))
+    viewer.show_object(obj)
+    viewer.show_grasp(scene, grasp, mu=0.5)
+    return write_scene_html(path, viewer.meshcat)
+
+
+def test_scene_html_renders_offline_in_chromium(chromium, cylinder, empty_png, tmp_path):
+    html = _hand_grasp_page(tmp_path / "scene.html", *cylinder)
+    paths = {c.get("path") for c in mh.commands(html.read_text())}
+    assert "/drake_grasp/object" in paths and "/drake_grasp/hand/palm/0" in paths
+    png = screenshot_html(html, tmp_path / "scene.png", size=SIZE, chromium=chromium)
+    img, empty = _canvas(png), _canvas(empty_png)
+    assert img.shape == empty.shape == (SIZE[1] - TOP_BAR, SIZE[0], 3)
+    ours, nothing = _rendered(img, empty), _rendered(empty, empty)
+    assert nothing["changed"] == 0.0 and nothing["warm"] < 1e-3  # the thresholds can fail
+    assert 0.03 < ours["changed"] < 0.8, ours  # object + hand cover part of the canvas, not all
+    assert ours["colours"] > 50, ours  # shaded surfaces, not a flat error page
+    assert ours["warm"] > 5e-4, ours  # the contacts and cones are visible
