@@ -42,10 +42,10 @@ TWO_PI = 2.0 * np.pi
 PERIODIC = np.array([True, False, False, True, True, False, False])
 
 #: Radius [m] of a ball about the palm frame origin H (on the palm surface) containing the open
-#: Barrett hand at any spread with straight fingers: knuckle ≈0.05 m + proximal ≈0.07 m +
-#: distal ≈0.06 m above the palm, palm half-width ≈0.045 m. The simulation may refine it from
-#: the URDF.
-HAND_CLEARANCE = 0.20
+#: Barrett hand at any spread and finger angle: no point of a finger is farther from H than the
+#: sum of the D-H lengths Aw + A1 + A2 + A3 + D3 = 0.2045 m (see drake_grasp.hand), plus ~15 mm
+#: of link thickness; the palm's back reaches ~0.1 m. The simulation may refine it from the URDF.
+HAND_CLEARANCE = 0.22
 
 #: Extra gap [m] between the open hand and the object's bounding sphere at the start.
 APPROACH_MARGIN = 0.01

@@ -1,0 +1,546 @@
+"""Plan a force-closure grasp of an object with the Barrett hand (Bounab et al., §5-6).
+
+Simulated annealing (Table 2) over the hand's starting posture x_sp (eq. 17-21); each
+posture is simulated by Algorithm 2 (approach, close, back off by d_back, re-close) and the
+grasps it produces are scored by the force-closure LP's Q_LP (lower is better; not FC = +inf),
+or by r_ball with ``--objective r_ball``. The best grasp's r_ball is computed at the end.
+
+Examples:
+  python -m drake_grasp.plan --object plane.obj --iterations 20 --seed 1 --out out/plane
+  python -m drake_grasp.plan --object horse --environment table --seed 3 --json
+  python -m drake_grasp.plan --object my_part.stl --scale 0.001 --mu 0.5 --out out/part
+
+``--object`` is a shipped name (``plane``, ``plane.obj``, ``mug``, ...) or any mesh file
+(OBJ/STL/PLY/OFF/GLB) in metres, or in other units with ``--scale`` (0.001 for mm).
+``--environment`` meshes (``table``, ``obstacles`` or paths) are in the object file's
+coordinates. A progress bar runs on stderr; the last line is a summary in the columns of
+Table 3 (Q_LP, r_ball, time, tested grasps, FC grasps). Ctrl-C stops the search and still
+reports (and writes) the best grasp found so far, with ``"interrupted": true``.
+
+Output: ``--out DIR`` writes ``DIR/result.json`` and ``DIR/quality.png`` (best quality versus
+iteration, as Fig. 7/9/10), and ``DIR/scene.html`` with ``--meshcat``; ``--json`` prints the
+result on stdout. Files are written atomically: never half-written. result.json holds:
+
+  format          "drake_grasp.plan/1"
+  object          {"name", "source" (path or null), "scale", "radius" [m]}
+  environment     [{"name", "source"}, ...]
+  frame           "mesh file coordinates [m] (after --scale)": all points and poses below
+  center_of_mass  [x, y, z] of the object in that frame (p_FO; p_F = p_O + p_FO)
+  params          {"mu", "edges", "d_back", "approach_tolerance", "objective", "iterations",
+                   "annealing": {Table 2 parameters, initial_temperature, step_size, variant}}
+  seed            the seed used (random if --seed was not given)
+  best            null if no FC grasp was found, else {"X_FH": 4x4 palm pose in the file's
+                  frame, "X_OH": the same in the object's centre-of-mass frame O, "x_sp": the
+                  starting posture [θ1 θ2 θ3 θ4 q1 q2 ρs], "spread" [rad], "proximal" [3 rad],
+                  "distal" [3 rad], "contacts": [{"point": [x,y,z], "normal": [x,y,z] inward
+                  unit, "link": name}], "q_lp", "r_ball", "force_closure"}
+  q_lp, r_ball    of the best grasp (null when none is FC)
+  time_s          wall time of the search [s] (setup_time_s: loading and building the scene)
+  tested_grasps   grasps evaluated by the FC test; fc_grasps: those in force closure
+  evaluations     starting postures simulated (1 + iterations × 5 with the defaults)
+  interrupted     true if Ctrl-C (or should_stop) ended the search early
+  history         one entry per SA iteration (temperature level): {"iteration",
+                  "temperature", "best", "current", "evaluations", "accepted"}; best/current
+                  are the objective's value (Q_LP, or r_ball with --objective r_ball), null
+                  while not FC
+
+Exit status: 0 success (also after Ctrl-C during the search), 1 a solver failure,
+2 bad input (one line on stderr, nothing written), 130 Ctrl-C before the search started.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_grasp.anneal import AnnealingParams, IterationRecord, anneal
+from drake_grasp.errors import DrakeGraspError, InputError
+from drake_grasp.posture import PERIODIC, posture_bounds
+from drake_grasp.results import (FRAME, QUALITY_PNG, RESULT_JSON, check_output_dir,
+                                 finite_or_none, grasp_to_json, json_text, plot_quality,
+                                 write_atomically)
+
+log = logging.getLogger("drake_grasp")
+
+FORMAT = "drake_grasp.plan/1"
+OBJECTIVES = ("q_lp", "r_ball")
+SCENE_HTML = "scene.html"
+
+#: ``on_step(iteration, grasp, best)``: after each simulated starting posture, with the
+#: SA iteration (0 for the initial posture), the grasp it produced (None if none) and the best
+#: grasp so far (None until one is FC). drake_grasp.viz.SearchRecorder has this signature.
+OnStep = Callable[[int, object, object], None]
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """What to plan. None means the library default, so each default lives in one place.
+
+    Attributes:
+        object: shipped object name or mesh path.
+        scale: factor from the file's units to metres.
+        environment: environment names or mesh paths (in the object file's coordinates).
+        mu: friction coefficient; None: ``SimulationConfig.mu`` (the paper's 1.0).
+        edges: friction-cone edges m; None: ``SimulationConfig.edges`` (8).
+        iterations: SA iterations; None: ``AnnealingParams.iterations`` (Table 2: 70).
+        seed: random seed; None draws one (recorded in the result).
+        objective: "q_lp" or "r_ball"; None: ``SimulationConfig.objective`` ("q_lp").
+        out: output directory, or None.
+        meshcat: show the search in Meshcat (needs drake_grasp.viz).
+        json: print the result as JSON on stdout (CLI only).
+        annealing: the other SA parameters (its ``iterations`` is overridden by ``iterations``).
+    """
+
+    object: str
+    scale: float = 1.0
+    environment: tuple[str, ...] = ()
+    mu: float | None = None
+    edges: int | None = None
+    iterations: int | None = None
+    seed: int | None = None
+    objective: str | None = None
+    out: str | None = None
+    meshcat: bool = False
+    json: bool = False
+    annealing: AnnealingParams = field(default_factory=AnnealingParams)
+
+    def validate(self) -> None:
+        """Checks every field before any work; raises InputError with a one-line message."""
+        if not isinstance(self.object, (str, os.PathLike)) or not str(self.object).strip():
+            raise InputError(f"--object must name a shipped object or a mesh file, "
+                             f"got {self.object!r}")
+        _check_number("scale (--scale)", self.scale, low=0.0,
+                      hint="the factor from the file's units to metres, e.g. 0.001 for mm")
+        if isinstance(self.environment, (str, os.PathLike)):
+            raise InputError(f"environment must be a sequence of names or paths, got "
+                             f"{self.environment!r}")
+        if self.mu is not None:
+            _check_number("mu (--mu)", self.mu, low=0.0, hint="the Coulomb friction "
+                          "coefficient; the paper uses 1.0")
+        if self.edges is not None:
+            _check_int("edges (--edges)", self.edges, 3, "friction-cone sides; the paper uses 8")
+        if self.iterations is not None:
+            _check_int("iterations (--iterations)", self.iterations, 1,
+                       "SA temperature levels; the paper uses 70")
+        if self.seed is not None:
+            _check_int("seed (--seed)", self.seed, 0, "any non-negative integer")
+        if self.objective is not None and self.objective not in OBJECTIVES:
+            raise InputError(f"objective (--objective) must be one of {OBJECTIVES}, "
+                             f"got {self.objective!r}")
+        self.annealing_params().validate()
+        if self.out is not None:
+            check_output_dir(self.out)
+        if self.meshcat:
+            _viz()
+
+    def annealing_params(self) -> AnnealingParams:
+        """The SA parameters with ``iterations`` applied."""
+        if self.iterations is None:
+            return self.annealing
+        return dataclasses.replace(self.annealing, iterations=int(self.iterations))
+
+    def simulation_config(self, config_type):
+        """A ``SimulationConfig`` (passed in: simulate imports Drake) with the set fields."""
+        given = {"mu": self.mu, "edges": self.edges, "objective": self.objective}
+        return config_type(**{k: v for k, v in given.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The outcome of :func:`plan`; :meth:`to_json` is the documented result.json.
+
+    Attributes:
+        config: the request, with ``seed`` filled in.
+        object: the GraspObject (frame O at its centre of mass); environment likewise.
+        scene: the GraspScene, to re-evaluate or draw the grasp.
+        simulation: the SimulationConfig used; annealing: the AnnealingParams used.
+        best: the best SimulatedGrasp (None if no grasp was FC); best_x_sp its (7,) x_sp.
+        q_lp, r_ball: its qualities (None when no FC grasp).
+        time_s: search wall time [s]; setup_time_s: loading and building [s].
+        tested_grasps, fc_grasps: grasps FC-tested / found FC over all postures.
+        evaluations: starting postures simulated.
+        history: one :class:`~drake_grasp.anneal.IterationRecord` per SA iteration (costs:
+            Q_LP, or -r_ball with the r_ball objective).
+        interrupted: the search was stopped early.
+        viewer: the drake_grasp.viz viewer with --meshcat, else None.
+    """
+
+    config: PlanConfig
+    object: object
+    environment: tuple
+    scene: object
+    simulation: object
+    annealing: AnnealingParams
+    best: object | None
+    best_x_sp: np.ndarray | None
+    q_lp: float | None
+    r_ball: float | None
+    time_s: float
+    setup_time_s: float
+    tested_grasps: int
+    fc_grasps: int
+    evaluations: int
+    history: tuple[IterationRecord, ...]
+    interrupted: bool
+    viewer: object | None = None
+
+    @property
+    def objective(self) -> str:
+        return self.simulation.objective
+
+    def quality(self, cost: float) -> float | None:
+        """An SA cost as the objective's value (Q_LP, or r_ball), None if not FC."""
+        value = finite_or_none(cost)
+        if value is None:
+            return None
+        return -value if self.objective == "r_ball" else value
+
+    def to_json(self) -> dict:
+        """The result as a JSON-ready dict (layout in the module docstring)."""
+        obj = self.object
+        p_FO = np.asarray(obj.p_FO, dtype=float)
+        params = dataclasses.asdict(self.simulation)
+        params["iterations"] = self.annealing.iterations
+        params["annealing"] = self.annealing.to_dict()
+        best = None
+        if self.best is not None:
+            best = grasp_to_json(self.best, p_FO, self.best_x_sp)
+            best["r_ball"] = finite_or_none(self.r_ball)  # computed at the end if not before
+        return {
+            "format": FORMAT,
+            "object": {"name": obj.name, "source": _source(obj), "scale": float(obj.scale),
+                       "radius": float(obj.radius)},
+            "environment": [{"name": e.name, "source": _source(e)} for e in self.environment],
+            "frame": FRAME,
+            "center_of_mass": p_FO.tolist(),
+            "params": params,
+            "seed": self.config.seed,
+            "best": best,
+            "q_lp": finite_or_none(self.q_lp),
+            "r_ball": finite_or_none(self.r_ball),
+            "time_s": float(self.time_s),
+            "setup_time_s": float(self.setup_time_s),
+            "tested_grasps": int(self.tested_grasps),
+            "fc_grasps": int(self.fc_grasps),
+            "evaluations": int(self.evaluations),
+            "interrupted": bool(self.interrupted),
+            "history": [{"iteration": r.iteration, "temperature": r.temperature,
+                         "best": self.quality(r.best_cost),
+                         "current": self.quality(r.current_cost),
+                         "evaluations": r.evaluations, "accepted": r.accepted}
+                        for r in self.history],
+        }
+
+    def summary(self) -> str:
+        """One line in the columns of Table 3."""
+        def fmt(v):
+            return "—" if v is None else f"{v:.3f}"
+        tail = " (interrupted)" if self.interrupted else ""
+        return (f"{self.object.name}: Q_LP {fmt(self.q_lp)}  r_ball {fmt(self.r_ball)}  "
+                f"time {self.time_s:.1f} s  tested grasps {self.tested_grasps}  "
+                f"FC grasps {self.fc_grasps}{tail}")
+
+    def write(self, out_dir=None) -> list:
+        """Writes result.json, quality.png (and scene.html with a viewer) atomically."""
+        out_dir = self.config.out if out_dir is None else out_dir
+        payload = self.to_json()
+        label = ("Q_LP (lower is better)" if self.objective == "q_lp"
+                 else "r_ball (higher is better)")
+        title = f"{self.object.name}: best quality vs iteration (seed {self.config.seed})"
+        files = {
+            RESULT_JSON: lambda p: p.write_text(json_text(payload), encoding="utf-8"),
+            QUALITY_PNG: lambda p: plot_quality(p, payload["history"], label=label, title=title),
+        }
+        if self.viewer is not None:
+            files[SCENE_HTML] = lambda p: p.write_text(self.viewer.static_html(),
+                                                       encoding="utf-8")
+        return write_atomically(out_dir, files)
+
+
+class _Search:
+    """The SA cost: simulates a posture, counts grasps, keeps the best grasp."""
+
+    def __init__(self, simulator, objective: str, per_iteration: int, on_step: OnStep | None):
+        self.simulator, self.objective = simulator, objective
+        self.per_iteration, self.on_step = per_iteration, on_step
+        self.tested = self.fc = self.evaluations = 0
+        self.best, self.best_x, self.best_cost = None, None, math.inf
+
+    def grasp_cost(self, grasp) -> float:
+        if grasp is None or not grasp.force_closure:
+            return math.inf
+        if self.objective == "q_lp":
+            return float(grasp.q_lp)
+        return -float(grasp.r_ball) if grasp.r_ball is not None else math.inf
+
+    def __call__(self, x_sp: np.ndarray) -> float:
+        outcome = self.simulator.run(x_sp)
+        iteration = 0 if self.evaluations == 0 else (self.evaluations - 1) // self.per_iteration + 1
+        self.evaluations += 1
+        self.tested += int(outcome.tested)
+        self.fc += int(outcome.fc)
+        cost = self.grasp_cost(outcome.best)
+        if cost < self.best_cost:
+            self.best, self.best_x, self.best_cost = outcome.best, x_sp.copy(), cost
+        if self.on_step is not None:
+            self.on_step(iteration, outcome.best, self.best)
+        return cost
+
+
+def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = None,
+         should_stop: Callable[[], bool] | None = None) -> PlanResult:
+    """Plans a grasp: the library entry point of ``python -m drake_grasp.plan``.
+
+    Args:
+        config: what to plan; validated first (InputError before any work).
+        progress: show a tqdm bar on stderr.
+        on_step: called after each simulated starting posture (see :data:`OnStep`).
+        should_stop: polled before each simulation; True ends the search (like Ctrl-C).
+
+    Returns:
+        A :class:`PlanResult`. With ``config.out`` set its files are written (atomically)
+        before returning, also when the search was stopped early.
+    """
+    config.validate()
+    from drake_grasp.objects import load_environment, load_object
+
+    start = time.perf_counter()
+    params = config.annealing_params()
+    obj = load_object(config.object, scale=config.scale)  # mesh errors before Drake loads
+    environment = tuple(load_environment(e, obj) for e in config.environment)
+    from drake_grasp.scene import GraspScene
+    from drake_grasp.simulate import GraspSimulator, SimulationConfig
+
+    sim_config = config.simulation_config(SimulationConfig)
+    scene = GraspScene(obj, environment=environment)
+    simulator = GraspSimulator(scene, sim_config)
+    seed = config.seed if config.seed is not None else int(
+        np.random.SeedSequence().generate_state(1)[0])
+    config = dataclasses.replace(config, seed=seed)
+    viewer = recorder = None
+    if config.meshcat:
+        viz = _viz()
+        viewer = viz.GraspViewer()
+        viewer.show_object(obj)
+        viewer.show_environment(environment)
+        recorder = viewer.recorder(scene)
+    steps = [s for s in (on_step, recorder) if s is not None]
+    search = _Search(simulator, sim_config.objective, params.evaluations_per_iteration,
+                     (lambda *a: [s(*a) for s in steps]) if steps else None)
+    lower, upper = posture_bounds(obj.radius)
+    setup_time = time.perf_counter() - start
+    log.info("planning on %r (r = %.4f m), seed %d, %d iterations", obj.name, obj.radius, seed,
+             params.iterations)
+
+    bar = _progress_bar(params.iterations, obj.name, enabled=progress)
+
+    def advance(record: IterationRecord) -> None:
+        bar.update(1)
+        bar.set_postfix_str(f"best {_fmt(search.best_cost, sim_config.objective)}, "
+                            f"FC {search.fc}/{search.tested}", refresh=False)
+
+    start = time.perf_counter()
+    try:
+        result = anneal(search, lower, upper, np.random.default_rng(seed), params,
+                        periodic=PERIODIC, callback=advance, should_stop=should_stop)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - start
+    # search.best is the best grasp simulated; it equals result.best_x's unless an interrupt
+    # fell between the simulation and the annealer's bookkeeping.
+
+    best, q_lp, r_ball = search.best, None, None
+    if best is not None:
+        q_lp = float(best.q_lp)
+        r_ball = _r_ball(best, obj, sim_config)
+    if recorder is not None:
+        recorder.finish()
+        if best is not None:
+            viewer.show_grasp(scene, best, mu=sim_config.mu, edges=sim_config.edges)
+    if result.stopped_early:
+        log.warning("search stopped after %d of %d iterations; reporting the best so far",
+                    len(result.history), params.iterations)
+    planned = PlanResult(config=config, object=obj, environment=environment, scene=scene,
+                      simulation=sim_config, annealing=params, best=best,
+                      best_x_sp=search.best_x, q_lp=q_lp, r_ball=r_ball, time_s=elapsed,
+                      setup_time_s=setup_time, tested_grasps=search.tested,
+                      fc_grasps=search.fc, evaluations=search.evaluations,
+                      history=result.history, interrupted=result.stopped_early, viewer=viewer)
+    if config.out is not None:
+        planned.write()
+    return planned
+
+
+def _r_ball(grasp, obj, sim_config) -> float:
+    """The grasp's r_ball: the simulator's if it computed one, else from its contacts."""
+    if grasp.r_ball is not None:
+        return float(grasp.r_ball)
+    from drake_grasp.contacts import primitive_wrenches
+    from drake_grasp.metrics import r_ball
+
+    points = np.array([c.p_OC for c in grasp.contacts], dtype=float)
+    normals = np.array([c.n_OC for c in grasp.contacts], dtype=float)
+    wrenches = primitive_wrenches(points, normals, sim_config.mu, sim_config.edges,
+                                  center=np.zeros(3), radius=float(obj.radius))
+    return float(r_ball(wrenches))
+
+
+# ------------------------------------------------------------------------------ the CLI
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints the whole usage)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The CLI; its --help is this module's docstring."""
+    p = _Parser(prog="python -m drake_grasp.plan", description=__doc__,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--object", required=True, metavar="NAME_OR_PATH",
+                   help="shipped object name (plane, plane.obj, mug, ...) or mesh file")
+    p.add_argument("--scale", type=_finite_float, default=PlanConfig.scale, metavar="S",
+                   help="file units to metres (default %(default)s; 0.001 for mm)")
+    p.add_argument("--environment", nargs="+", action="extend", default=[],
+                   metavar="table|obstacles|PATH", help="obstacle meshes, in the object "
+                   "file's coordinates")
+    p.add_argument("--mu", type=_finite_float, metavar="MU",
+                   help="Coulomb friction coefficient (default: the simulator's, 1.0 as in "
+                   "the paper)")
+    p.add_argument("--edges", type=_integer, metavar="M",
+                   help="friction-cone sides, ≥ 3 (default: the simulator's, 8)")
+    p.add_argument("--iterations", type=_integer, metavar="N",
+                   help=f"SA iterations (default {AnnealingParams.iterations}, Table 2)")
+    p.add_argument("--seed", type=_integer, metavar="N",
+                   help="random seed (default: drawn, and recorded in the result)")
+    p.add_argument("--objective", choices=OBJECTIVES,
+                   help="what SA minimizes: Q_LP (default) or -r_ball")
+    p.add_argument("--out", metavar="DIR", help="write result.json and quality.png here")
+    p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
+    p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> PlanConfig:
+    return PlanConfig(object=args.object, scale=args.scale,
+                      environment=tuple(args.environment), mu=args.mu, edges=args.edges,
+                      iterations=args.iterations, seed=args.seed, objective=args.objective,
+                      out=args.out, meshcat=args.meshcat, json=args.json)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the CLI; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
+    config = config_from_args(args)
+    handler, level = _StderrHandler(), log.level
+    log.addHandler(handler)
+    log.setLevel(logging.INFO if config.meshcat else logging.WARNING)  # INFO: the Meshcat URL
+    try:
+        try:
+            result = plan(config, progress=True)
+        except InputError as exc:
+            print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
+        except DrakeGraspError as exc:
+            print(f"{parser.prog}: failed: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"{parser.prog}: interrupted before the search; nothing written",
+                  file=sys.stderr)
+            return 130
+        if config.json:
+            sys.stdout.write(json_text(result.to_json()))
+            print(result.summary(), file=sys.stderr)
+        else:
+            print(result.summary())
+        if config.meshcat and sys.stdin.isatty():
+            input("Meshcat is serving the result; press Enter to quit. ")
+        return 0
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+
+
+class _StderrHandler(logging.Handler):
+    """Library log lines on stderr, one per record, without breaking the progress bar."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            from tqdm import tqdm
+
+            tqdm.write(f"{record.levelname.lower()}: {record.getMessage()}", file=sys.stderr)
+        except Exception:  # never let logging crash the run
+            self.handleError(record)
+
+
+def _progress_bar(total: int, name: str, *, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"planning {name}", unit="it", file=sys.stderr,
+                disable=not enabled, dynamic_ncols=True)
+
+
+def _fmt(cost: float, objective: str) -> str:
+    if not math.isfinite(cost):
+        return "none FC"
+    return f"Q_LP {cost:.3f}" if objective == "q_lp" else f"r_ball {-cost:.3f}"
+
+
+def _source(obj) -> str | None:
+    return None if obj.source is None else str(obj.source)
+
+
+def _check_number(name: str, value, *, low: float, hint: str) -> None:
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float, np.floating))
+          and math.isfinite(value) and value > low)
+    if not ok:
+        raise InputError(f"{name} must be a finite number > {low:g}, got {value!r} ({hint})")
+
+
+def _check_int(name: str, value, low: int, hint: str) -> None:
+    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer)) and value >= low
+    if not ok:
+        raise InputError(f"{name} must be an integer ≥ {low}, got {value!r} ({hint})")
+
+
+def _viz():
+    try:
+        from drake_grasp import viz
+    except ImportError as exc:
+        raise InputError(f"--meshcat is not available yet (drake_grasp.viz: {exc}); "
+                         "run without --meshcat") from None
+    return viz
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,178 @@
+"""Writing a planner's result: JSON conversion, the quality plot, atomic output files.
+
+The key layout of ``result.json`` is documented in :mod:`drake_grasp.plan`. Everything here is
+free of Drake; a grasp is anything with the fields of ``drake_grasp.simulate.SimulatedGrasp``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import tempfile
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from drake_grasp.errors import InputError
+
+FRAME = "mesh file coordinates [m] (after --scale)"
+RESULT_JSON = "result.json"
+QUALITY_PNG = "quality.png"
+
+
+def finite_or_none(value) -> float | None:
+    """A float for JSON: None for None, ±inf or NaN."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def translate(p) -> np.ndarray:
+    """The (4, 4) pure translation by p (3,) [m]."""
+    X = np.eye(4)
+    X[:3, 3] = np.asarray(p, dtype=float)
+    return X
+
+
+def grasp_to_json(grasp, p_FO, x_sp=None) -> dict:
+    """A grasp as JSON, in the mesh file's coordinates F (p_F = p_O + p_FO).
+
+    Args:
+        grasp: a SimulatedGrasp (X_OH, posture, contacts, q_lp, force_closure, r_ball); the
+            distal angles written are ``posture.distal_angles`` (explicit or coupled).
+        p_FO: (3,) centre of mass in file coordinates [m].
+        x_sp: (7,) starting posture that produced the grasp, or None.
+
+    Returns:
+        {"X_FH", "X_OH", "x_sp", "spread", "proximal", "distal", "contacts", "q_lp",
+        "r_ball", "force_closure"}; ``contacts`` is a list of {"point", "normal", "link"} with
+        points in F and inward unit normals (frame-independent: F and O differ by a
+        translation).
+    """
+    p_FO = np.asarray(p_FO, dtype=float)
+    X_OH = np.asarray(grasp.X_OH, dtype=float)
+    posture = grasp.posture
+    return {
+        "X_FH": (translate(p_FO) @ X_OH).tolist(),
+        "X_OH": X_OH.tolist(),
+        "x_sp": None if x_sp is None else np.asarray(x_sp, dtype=float).tolist(),
+        "spread": float(posture.spread),
+        "proximal": np.asarray(posture.proximal, dtype=float).tolist(),
+        "distal": np.asarray(posture.distal_angles, dtype=float).tolist(),
+        "contacts": [{"point": (np.asarray(c.p_OC, dtype=float) + p_FO).tolist(),
+                      "normal": np.asarray(c.n_OC, dtype=float).tolist(),
+                      "link": str(c.link)} for c in grasp.contacts],
+        "q_lp": finite_or_none(grasp.q_lp),
+        "r_ball": finite_or_none(grasp.r_ball),
+        "force_closure": bool(grasp.force_closure),
+    }
+
+
+def pose_in_object_frame(best_json: dict, center_of_mass) -> np.ndarray:
+    """X_OH (4, 4) back from a result's ``best["X_FH"]`` and ``center_of_mass`` (p_FO)."""
+    return translate(-np.asarray(center_of_mass, dtype=float)) @ np.asarray(best_json["X_FH"])
+
+
+def check_output_dir(path) -> pathlib.Path:
+    """Checks that ``path`` is, or can be created as, a writable directory; creates nothing.
+
+    Raises:
+        InputError: one line naming the path and the reason.
+    """
+    out = pathlib.Path(path).expanduser()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a directory; give a directory")
+    ancestor = out
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(f"--out {str(out)!r} cannot be created: {str(ancestor)!r} is not a "
+                         "directory")
+    try:  # os.access says yes to root on read-only mounts; a real probe does not lie
+        fd, probe = tempfile.mkstemp(prefix=".drake_grasp-probe-", dir=ancestor)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"--out {str(out)!r} is not writable ({exc.strerror} in "
+                         f"{str(ancestor)!r}); choose another directory") from None
+    return out
+
+
+def write_atomically(out_dir, files: dict[str, Callable[[pathlib.Path], None]]) -> list[pathlib.Path]:
+    """Writes several files into ``out_dir`` so that none is ever seen half-written.
+
+    Each writer is called with a temporary path in ``out_dir``; only after all of them
+    succeeded are the temporaries renamed (``os.replace``) to their names. On any error or
+    interrupt the temporaries are removed and the existing files are left as they were.
+
+    Args:
+        out_dir: the directory (created if missing).
+        files: file name -> function writing that file's content to the given path.
+
+    Returns:
+        The final paths.
+    """
+    out = pathlib.Path(out_dir).expanduser()
+    out.mkdir(parents=True, exist_ok=True)
+    temps: dict[str, pathlib.Path] = {}
+    try:
+        for name, writer in files.items():
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out)
+            os.close(fd)
+            temps[name] = pathlib.Path(tmp)
+            writer(temps[name])
+        for name, tmp in temps.items():
+            os.replace(tmp, out / name)
+    finally:
+        for tmp in temps.values():
+            tmp.unlink(missing_ok=True)
+    return [out / name for name in files]
+
+
+def json_text(payload: dict) -> str:
+    """Strict JSON (no NaN/Infinity), indented, with a final newline."""
+    return json.dumps(payload, indent=2, allow_nan=False) + "\n"
+
+
+def plot_quality(path, history: Sequence[dict], *, label: str, title: str) -> None:
+    """Writes the best quality versus iteration (Fig. 7/9/10 of the paper) as a PNG.
+
+    Args:
+        path: output file.
+        history: the result's ``history`` list ({"iteration", "best", "current"}, None where no
+            force-closure grasp).
+        label: y-axis label, e.g. "Q_LP (lower is better)".
+        title: the plot title.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure  # no pyplot: no global state, no GUI backend
+
+    it = [h["iteration"] for h in history]
+    best = [np.nan if h["best"] is None else h["best"] for h in history]
+    current = [np.nan if h["current"] is None else h["current"] for h in history]
+    fig = Figure(figsize=(6.0, 3.6), dpi=110)
+    ax = fig.add_subplot()
+    ax.plot(it, current, "o", color="tab:gray", alpha=0.35, ms=3, label="current")
+    ax.step(it, best, where="post", color="tab:blue", lw=2, label="best")
+    if not np.isfinite(best).any():
+        ax.text(0.5, 0.5, "no force-closure grasp found", ha="center", va="center",
+                transform=ax.transAxes)
+    ax.set_xlabel("iteration (temperature level)")
+    ax.set_ylabel(label)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+
+
+def require_keys(payload: dict, keys: Sequence[str]) -> None:
+    """Raises InputError if a result dict lacks one of ``keys`` (for consumers of the JSON)."""
+    missing = [k for k in keys if k not in payload]
+    if missing:
+        raise InputError(f"result JSON lacks keys {missing}; was it written by drake_grasp.plan?")

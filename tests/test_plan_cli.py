@@ -1,0 +1,395 @@
+"""The planner CLI: input validation, exit codes, the result.json layout, atomic writing.
+
+Most tests swap ``drake_grasp.scene`` / ``drake_grasp.simulate`` for a small analytic stand-in
+that honours the simulation contract (``GraspSimulator.run`` / ``evaluate_posture``), so they
+test the planner's own bookkeeping (best grasp, counts, frames, Ctrl-C) in milliseconds. The
+end-to-end run with the real Drake simulation is ``test_plane_end_to_end``.
+"""
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+import types
+
+import numpy as np
+import pytest
+import trimesh
+
+from drake_grasp import plan as plan_module
+from drake_grasp.paths import REPO_ROOT
+from drake_grasp.results import pose_in_object_frame, write_atomically
+
+OFFSET = np.array([0.5, -0.2, 0.1])  # the test box's centre in its file's coordinates
+
+
+# ------------------------------------------------------------------ an analytic simulator
+
+
+@dataclasses.dataclass(frozen=True)
+class FakeConfig:
+    mu: float = 1.0
+    edges: int = 8
+    d_back: float = 0.005
+    approach_tolerance: float = 5e-4
+    objective: str = "q_lp"
+
+
+@dataclasses.dataclass(frozen=True)
+class FakeContact:
+    p_OC: np.ndarray
+    n_OC: np.ndarray
+    link: str
+
+
+@dataclasses.dataclass(frozen=True)
+class FakePosture:
+    spread: float
+    proximal: np.ndarray
+    distal: np.ndarray
+
+    @property
+    def distal_angles(self):
+        return self.distal
+
+
+@dataclasses.dataclass
+class FakeGrasp:
+    X_OH: np.ndarray
+    posture: FakePosture
+    contacts: tuple
+    q_lp: float
+    force_closure: bool
+    r_ball: float | None
+
+
+@dataclasses.dataclass
+class FakeOutcome:
+    best: FakeGrasp | None
+    tested: int
+    fc: int
+    collided: bool
+
+
+class FakeScene:
+    def __init__(self, obj, environment=()):
+        self.obj, self.environment = obj, tuple(environment)
+
+
+class FakeSimulator:
+    """Grasp quality is a smooth function of the palm pose; FC where its origin has x > -0.1."""
+
+    log: list = []  # every outcome run() returned, in order
+    interrupt_at: int | None = None  # raise KeyboardInterrupt on this call (1-based)
+    never_fc = False
+
+    def __init__(self, scene, config):
+        self.scene, self.config = scene, config
+        from drake_grasp.posture import approach_radius
+        self.rho_h = approach_radius(scene.obj.radius)
+
+    def run(self, x_sp):
+        if FakeSimulator.interrupt_at == len(FakeSimulator.log) + 1:
+            raise KeyboardInterrupt
+        from drake_grasp.posture import palm_pose
+        X_OH = palm_pose(x_sp, self.rho_h)
+        posture = FakePosture(float(x_sp[2]), np.full(3, 0.3), np.full(3, 0.3 / 3 + np.pi / 4))
+        grasp = self.evaluate_posture(X_OH, posture)
+        outcome = FakeOutcome(grasp, tested=3, fc=int(grasp.force_closure), collided=False)
+        FakeSimulator.log.append(outcome)
+        return outcome
+
+    def evaluate_posture(self, X_OH, posture):
+        o = X_OH[:3, 3]
+        fc = (o[0] > -0.1) and not FakeSimulator.never_fc
+        q = 0.7 + float(np.sum((o / self.rho_h - [1.0, 0.0, 0.0]) ** 2)) + 0.1 * posture.spread
+        r = self.scene.obj.radius
+        contacts = tuple(FakeContact(p_OC=r * X_OH[:3, k], n_OC=-X_OH[:3, k], link=f"link{k}")
+                         for k in range(3))
+        r_ball = 1.0 / q if (fc and self.config.objective == "r_ball") else None
+        return FakeGrasp(X_OH.copy(), posture, contacts, q if fc else math.inf, fc, r_ball)
+
+
+@pytest.fixture
+def fake_sim(monkeypatch, tmp_path):
+    scene = types.ModuleType("drake_grasp.scene")
+    scene.GraspScene = FakeScene
+    simulate = types.ModuleType("drake_grasp.simulate")
+    simulate.GraspSimulator, simulate.SimulationConfig = FakeSimulator, FakeConfig
+    monkeypatch.setitem(sys.modules, "drake_grasp.scene", scene)
+    monkeypatch.setitem(sys.modules, "drake_grasp.simulate", simulate)
+    monkeypatch.setenv("DRAKE_GRASP_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(FakeSimulator, "log", [])
+    monkeypatch.setattr(FakeSimulator, "interrupt_at", None)
+    monkeypatch.setattr(FakeSimulator, "never_fc", False)
+    return FakeSimulator
+
+
+@pytest.fixture
+def box(tmp_path):
+    """An 80×60×50 mm box whose centre of mass sits at OFFSET in its file."""
+    mesh = trimesh.creation.box(extents=[0.08, 0.06, 0.05])
+    mesh.apply_translation(OFFSET)
+    path = tmp_path / "box.obj"
+    mesh.export(path)
+    return path
+
+
+def run_main(capsys, *argv):
+    code = plan_module.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def error_line(err):
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+# ------------------------------------------------------------------ bad input → exit 2
+
+
+@pytest.fixture
+def bad_files(tmp_path):
+    (tmp_path / "empty.obj").write_bytes(b"")
+    (tmp_path / "garbage.obj").write_text("this is not a mesh\n")
+    mm = trimesh.creation.box(extents=[80.0, 60.0, 50.0])  # millimetres
+    mm.export(tmp_path / "box_mm.obj")
+    (tmp_path / "a_file").write_text("x")
+    return tmp_path
+
+
+BAD = [
+    (["--object", "{d}/missing.obj"], "missing.obj"),
+    (["--object", "{d}/empty.obj"], "empty"),
+    (["--object", "{d}/garbage.obj"], "garbage.obj"),
+    (["--object", "{d}/box_mm.obj"], "--scale"),
+    (["--object", "plane.obj", "--mu", "0"], "mu"),
+    (["--object", "plane.obj", "--mu", "-0.5"], "mu"),
+    (["--object", "plane.obj", "--mu", "nan"], "--mu"),
+    (["--object", "plane.obj", "--scale", "inf"], "--scale"),
+    (["--object", "plane.obj", "--scale", "0"], "scale"),
+    (["--object", "plane.obj", "--edges", "2"], "edges"),
+    (["--object", "plane.obj", "--edges", "8.5"], "--edges"),
+    (["--object", "plane.obj", "--iterations", "0"], "iterations"),
+    (["--object", "plane.obj", "--iterations", "-3"], "iterations"),
+    (["--object", "plane.obj", "--iterations", "many"], "--iterations"),
+    (["--object", "plane.obj", "--seed", "-1"], "seed"),
+    (["--object", "plane.obj", "--objective", "volume"], "--objective"),
+    (["--object", "plane.obj", "--out", "{d}/a_file/sub"], "not a directory"),
+    (["--object", "plane.obj", "--out", "{d}/a_file"], "not a directory"),
+    (["--scale", "1"], "--object"),
+]
+
+
+@pytest.mark.parametrize("argv, needle", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, bad_files, argv, needle):
+    out_dir = bad_files / "out"
+    argv = [a.format(d=bad_files) for a in argv]
+    if "--out" not in argv:
+        argv += ["--out", str(out_dir)]
+    before = sorted(p.name for p in bad_files.iterdir())
+    code, out, err = run_main(capsys, *argv)
+    assert code == 2
+    line = error_line(err)
+    assert "error" in line and needle in line, line
+    assert out == ""
+    assert sorted(p.name for p in bad_files.iterdir()) == before  # no out dir, no temp files
+
+
+def test_bad_input_through_python_dash_m():
+    proc = subprocess.run([sys.executable, "-m", "drake_grasp.plan", "--object", "plane.obj",
+                           "--edges", "1"], cwd=REPO_ROOT, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "edges" in error_line(proc.stderr) and proc.stdout == ""
+
+
+def test_help_is_the_module_docstring(capsys):
+    code, out, _ = run_main(capsys, "--help")
+    assert code == 0
+    assert "result.json" in out and "center_of_mass" in out and "--objective" in out
+
+
+def test_config_validation_names_the_field():
+    with pytest.raises(plan_module.InputError, match="mu"):
+        plan_module.PlanConfig("plane", mu=float("nan")).validate()
+    with pytest.raises(plan_module.InputError, match="edges"):
+        plan_module.PlanConfig("plane", edges=True).validate()
+    with pytest.raises(plan_module.InputError, match="environment"):
+        plan_module.PlanConfig("plane", environment="table").validate()
+    plan_module.PlanConfig("plane", mu=0.5, edges=3, iterations=1, seed=0).validate()
+
+
+def test_defaults_come_from_their_owners():
+    config = plan_module.PlanConfig("plane")
+    assert config.annealing_params() == plan_module.AnnealingParams()
+    assert config.simulation_config(FakeConfig) == FakeConfig()
+    assert plan_module.PlanConfig("plane", iterations=3).annealing_params().iterations == 3
+    assert plan_module.PlanConfig("plane", mu=0.3).simulation_config(FakeConfig).mu == 0.3
+
+
+# ------------------------------------------------------------------ atomic writing
+
+
+def test_failed_write_leaves_existing_files_and_no_temporaries(tmp_path):
+    (tmp_path / "result.json").write_text("old")
+
+    def fail(path):
+        path.write_text("partial")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        write_atomically(tmp_path, {"result.json": lambda p: p.write_text("new"),
+                                    "quality.png": fail})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+    assert (tmp_path / "result.json").read_text() == "old"
+    write_atomically(tmp_path, {"result.json": lambda p: p.write_text("new")})
+    assert (tmp_path / "result.json").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
+# ------------------------------------------------------------------ the planner's bookkeeping
+
+
+def read_result(out_dir):
+    return json.loads((out_dir / "result.json").read_text())
+
+
+def test_result_layout_frames_and_reevaluation(capsys, fake_sim, box, tmp_path):
+    out_dir = tmp_path / "run"
+    code, out, err = run_main(capsys, "--object", box, "--iterations", 6, "--seed", 11,
+                              "--out", out_dir)
+    assert code == 0, err
+    result = read_result(out_dir)
+    for key in ("object", "params", "seed", "best", "q_lp", "r_ball", "time_s",
+                "tested_grasps", "fc_grasps", "history", "frame", "center_of_mass"):
+        assert key in result
+    assert result["seed"] == 11 and result["params"]["iterations"] == 6
+    assert result["params"]["mu"] == 1.0 and result["params"]["edges"] == 8
+    assert result["params"]["annealing"]["iters_per_temperature"] == 5
+    np.testing.assert_allclose(result["center_of_mass"], OFFSET, atol=1e-9)
+    assert len(result["history"]) == 6
+    assert result["evaluations"] == len(fake_sim.log) == 1 + 6 * 5
+    assert result["tested_grasps"] == sum(o.tested for o in fake_sim.log)
+    assert result["fc_grasps"] == sum(o.fc for o in fake_sim.log)
+
+    # the best grasp is the best of everything simulated, first one on ties
+    qs = [o.best.q_lp for o in fake_sim.log]
+    best_run = fake_sim.log[int(np.argmin(qs))].best
+    assert result["q_lp"] == min(qs) == result["best"]["q_lp"]
+    assert [h["best"] for h in result["history"]][-1] == min(qs)
+
+    # frames: the file's coordinates are the object's shifted by the centre of mass
+    best = result["best"]
+    X_OH = pose_in_object_frame(best, result["center_of_mass"])
+    np.testing.assert_allclose(X_OH, best_run.X_OH, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(best["X_FH"])[:3, 3], best_run.X_OH[:3, 3] + OFFSET,
+                               atol=1e-9)
+    for c, ref in zip(best["contacts"], best_run.contacts):
+        np.testing.assert_allclose(c["point"], ref.p_OC + OFFSET, atol=1e-9)
+        np.testing.assert_allclose(c["normal"], ref.n_OC, atol=1e-12)
+        assert c["link"] == ref.link
+
+    # re-evaluating the recorded pose and angles reproduces Q_LP and the contacts
+    sim = FakeSimulator(FakeScene(types.SimpleNamespace(radius=result["object"]["radius"])),
+                        FakeConfig())
+    again = sim.evaluate_posture(X_OH, FakePosture(best["spread"], np.array(best["proximal"]),
+                                                   np.array(best["distal"])))
+    assert again.q_lp == pytest.approx(result["q_lp"], rel=1e-12)
+    np.testing.assert_allclose([c.p_OC + OFFSET for c in again.contacts],
+                               [c["point"] for c in best["contacts"]], atol=1e-9)
+
+    # r_ball was computed at the end from the contacts (the stand-in gives none with q_lp)
+    assert result["r_ball"] is not None and result["r_ball"] >= 0.0
+    assert (out_dir / "quality.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = out.strip().splitlines()[-1]
+    assert summary.startswith("box: Q_LP") and "tested grasps" in summary and "FC grasps" in summary
+
+
+def test_same_seed_same_result(capsys, fake_sim, box, tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        code, _, err = run_main(capsys, "--object", box, "--iterations", 4, "--seed", 5,
+                                "--out", tmp_path / name)
+        assert code == 0, err
+        r = read_result(tmp_path / name)
+        runs.append({k: v for k, v in r.items() if not k.endswith("time_s")})
+    assert runs[0] == runs[1]
+    code, _, _ = run_main(capsys, "--object", box, "--iterations", 4, "--seed", 6,
+                          "--out", tmp_path / "c")
+    assert read_result(tmp_path / "c")["best"] != runs[0]["best"]
+
+
+def test_json_on_stdout_matches_the_file(capsys, fake_sim, box, tmp_path):
+    code, out, err = run_main(capsys, "--object", box, "--iterations", 2, "--seed", 1,
+                              "--json", "--out", tmp_path / "j")
+    assert code == 0, err
+    printed = json.loads(out)
+    assert printed == read_result(tmp_path / "j")
+    assert "Q_LP" in err.strip().splitlines()[-1]  # the summary goes to stderr with --json
+
+
+def test_ctrl_c_keeps_the_best_so_far(capsys, fake_sim, box, tmp_path):
+    fake_sim.interrupt_at = 9
+    code, out, err = run_main(capsys, "--object", box, "--seed", 2, "--out", tmp_path / "i")
+    assert code == 0, err
+    result = read_result(tmp_path / "i")
+    assert result["interrupted"] is True and "interrupted" in out
+    assert len(fake_sim.log) == 8 and result["evaluations"] == 8
+    finite = [o.best.q_lp for o in fake_sim.log if o.best.force_closure]
+    assert result["q_lp"] == min(finite)
+    assert len(result["history"]) == 2  # level 1 complete, level 2 partial
+
+
+def test_no_force_closure_grasp(capsys, fake_sim, box, tmp_path):
+    fake_sim.never_fc = True
+    code, out, err = run_main(capsys, "--object", box, "--iterations", 2, "--seed", 3,
+                              "--out", tmp_path / "n")
+    assert code == 0, err
+    result = read_result(tmp_path / "n")
+    assert result["best"] is None and result["q_lp"] is None and result["r_ball"] is None
+    assert result["fc_grasps"] == 0 and result["tested_grasps"] == 3 * 11
+    assert all(h["best"] is None for h in result["history"])
+    assert "Q_LP —" in out
+
+
+def test_r_ball_objective_maximizes_r_ball(capsys, fake_sim, box, tmp_path):
+    code, _, err = run_main(capsys, "--object", box, "--iterations", 3, "--seed", 4,
+                            "--objective", "r_ball", "--out", tmp_path / "r")
+    assert code == 0, err
+    result = read_result(tmp_path / "r")
+    rb = [o.best.r_ball for o in fake_sim.log if o.best.force_closure]
+    assert result["params"]["objective"] == "r_ball"
+    assert result["r_ball"] == max(rb) == result["history"][-1]["best"]
+
+
+def test_library_call_with_progress_off_and_on_step(fake_sim, box):
+    steps = []
+    result = plan_module.plan(plan_module.PlanConfig(str(box), iterations=2, seed=0),
+                              progress=False, on_step=lambda *a: steps.append(a))
+    assert len(steps) == result.evaluations == 11
+    assert [s[0] for s in steps] == [0] + [1] * 5 + [2] * 5
+    assert steps[-1][2] is result.best
+    stopped = plan_module.plan(plan_module.PlanConfig(str(box), iterations=5, seed=0),
+                               progress=False, should_stop=lambda: len(fake_sim.log) >= 15)
+    assert stopped.interrupted and stopped.evaluations == 4  # 11 from the first run
+
+
+def test_non_watertight_mesh_warns_and_still_runs(capsys, fake_sim, tmp_path, monkeypatch):
+    import drake_grasp.objects
+
+    # CoACD on an open box takes ~1 min; this test is about the warning, so use the hull
+    monkeypatch.setattr(drake_grasp.objects, "decompose_mesh", lambda mesh, params: [
+        mesh.convex_hull])
+    mesh = trimesh.creation.box(extents=[0.08, 0.06, 0.05])
+    n = mesh.face_normals
+    open_box = trimesh.Trimesh(mesh.vertices, mesh.faces[~((n[:, 0] > 0.9) | (n[:, 1] > 0.9))])
+    open_box.export(tmp_path / "open_box.obj")
+    code, _, err = run_main(capsys, "--object", tmp_path / "open_box.obj", "--iterations", 1,
+                            "--seed", 0, "--out", tmp_path / "w")
+    assert code == 0, err
+    assert "watertight" in err
+    assert (tmp_path / "w" / "result.json").exists()
