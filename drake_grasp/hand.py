@@ -233,11 +233,17 @@ class BarrettHand:
         finger_names: ("finger1", "finger2", "finger3").
         link_names: all link (body) names, palm first, then knuckle/proximal/distal per finger.
         joint_names: the hand's 8 joint names (2 spread, 3 proximal, 3 distal).
+        spread_limit, proximal_limit: upper limits of θ3 and θ_i1 [rad] (lower limits 0).
+        distal_lower_limit, distal_upper_limit: range of θ_i2 [rad], [π/4, 0.8π/3 + π/4].
     """
 
     finger_names: tuple[str, ...] = FINGER_NAMES
     link_names: tuple[str, ...] = LINK_NAMES
     joint_names: tuple[str, ...] = SPREAD_JOINTS + PROXIMAL_JOINTS + DISTAL_JOINTS
+    spread_limit: float = SPREAD_LIMIT
+    proximal_limit: float = PROXIMAL_LIMIT
+    distal_lower_limit: float = DISTAL_LOWER_LIMIT
+    distal_upper_limit: float = DISTAL_UPPER_LIMIT
 
     def __init__(self, plant: MultibodyPlant, model_instance):
         self.plant = plant

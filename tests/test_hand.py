@@ -269,3 +269,14 @@ def test_add_to_rejects_finalized_plant_and_duplicate_name():
     plant.Finalize()
     with pytest.raises(InputError):
         BarrettHand.add_to(plant, "right")
+
+
+def test_hand_exposes_limits_equal_to_the_plant(hand):
+    h, _ = hand
+    lo, hi = h.plant.GetPositionLowerLimits(), h.plant.GetPositionUpperLimits()
+    s = h.position_slots
+    np.testing.assert_allclose(hi[s["spread"]], h.spread_limit)
+    np.testing.assert_allclose(hi[s["proximal"]], h.proximal_limit)
+    np.testing.assert_allclose(lo[s["distal"]], h.distal_lower_limit)
+    np.testing.assert_allclose(hi[s["distal"]], h.distal_upper_limit)
+    assert h.distal_upper_limit == pytest.approx(coupled_distal(h.proximal_limit))
