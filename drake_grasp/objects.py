@@ -1,0 +1,482 @@
+"""The object model: a mesh in metres, framed at its centre of mass, with convex pieces.
+
+``load_object`` reads any mesh trimesh reads (OBJ, STL, PLY, OFF, GLB), a shipped name
+(``"plane"``, ``"plane.obj"``) or a ``trimesh.Trimesh``; it repairs what trimesh can repair,
+refuses what it cannot (:class:`~drake_grasp.errors.MeshError`), checks the units
+(:class:`~drake_grasp.errors.UnitsError` outside [5 mm, 2 m]) and moves the mesh into the
+object frame O, whose origin is the centre of mass. Points in the file's coordinates F
+(after ``scale``) are ``p_F = p_O + p_FO``.
+
+Drake's pairwise SceneGraph queries treat a ``Mesh`` as its convex hull, so a non-convex
+object is split into convex pieces with CoACD. That takes seconds, so the pieces are cached
+on disk, keyed by a hash of the scaled mesh (vertices and faces in F) and the decomposition
+parameters:
+
+* ``objects/pieces/<name>-<key>.npz`` holds the committed pieces of the shipped objects
+  (written by ``objects/make_objects.py``), so a clean clone never runs CoACD for them;
+* new entries go to ``$DRAKE_GRASP_CACHE`` if set, else ``objects/.cache/`` for meshes under
+  ``objects/``, else ``$XDG_CACHE_HOME/drake_grasp`` (``~/.cache/drake_grasp``).
+
+Entries are written atomically (temporary file, then ``os.replace``), so an error or an
+interrupt never leaves a partial one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import pathlib
+import tempfile
+import time
+import zipfile
+from dataclasses import dataclass
+from typing import Iterable
+
+import numpy as np
+import trimesh
+
+from drake_grasp.errors import InputError, MeshError, UnitsError
+from drake_grasp.paths import OBJECTS_DIR
+
+__all__ = [
+    "GraspObject", "DecompositionParams", "load_object", "load_environment", "load_scene",
+    "resolve_mesh_path", "shipped_names", "read_mesh", "convex_pieces", "decompose_mesh",
+    "is_convex_mesh", "pieces_key", "default_cache_dir", "write_pieces", "read_pieces",
+    "SCENES", "PAPER_TABLE3", "MIN_SIZE", "MAX_SIZE",
+]
+
+LOGGER = logging.getLogger("drake_grasp")
+
+MIN_SIZE = 0.005  # [m] smaller than this is almost surely not metres
+MAX_SIZE = 2.0  # [m] larger than this is almost surely not metres
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
+PIECES_DIR = OBJECTS_DIR / "pieces"
+_CACHE_FORMAT = 1  # bump when the .npz layout or the key changes
+_CONVEX_TOL = 1e-3  # a closed mesh is convex when its hull is < 0.1 % larger
+
+
+@dataclass(frozen=True)
+class DecompositionParams:
+    """CoACD settings; chosen for a covering within 1.0–1.3× the volume in seconds.
+
+    Attributes:
+        threshold: concavity threshold, relative to the bounding-box diagonal.
+        max_convex_hull: at most this many pieces per body (-1: unlimited).
+        max_ch_vertex: at most this many vertices per piece.
+        mcts_iterations: Monte-Carlo tree search iterations per cut.
+        seed: CoACD's random seed (the decomposition is deterministic for a given seed).
+    """
+
+    threshold: float = 0.05
+    max_convex_hull: int = 48
+    max_ch_vertex: int = 64
+    mcts_iterations: int = 100
+    seed: int = 0
+
+    def key_text(self) -> str:
+        return json.dumps(dataclasses.asdict(self), sort_keys=True)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspObject:
+    """A graspable object (or an environment) in the object frame O.
+
+    Attributes:
+        name: the object's name (file stem for a path).
+        mesh: the surface in frame O [m]; origin at the centre of mass. An environment is
+            expressed in its grasped object's frame O and not recentred.
+        p_FO: (3,) origin of O in the mesh file's coordinates after ``scale`` [m], so
+            ``p_F = p_O + p_FO``.
+        scale: factor applied to the file's coordinates to get metres.
+        source: the mesh file, or None for an in-memory mesh.
+        radius: largest distance of a vertex from the origin of O (the COM) [m].
+        is_convex: whether the mesh is convex (then ``pieces == (mesh.convex_hull,)``).
+        pieces: convex pieces in frame O covering the mesh, for SceneGraph.
+        volume: enclosed volume [m³] (meaningless when not watertight).
+        bounding_sphere: (centre (3,) in O [m], radius [m]) of the smallest enclosing sphere.
+        is_watertight: whether the surface is closed (mass properties are reliable).
+        pieces_path: the cache file the pieces came from, or None.
+    """
+
+    name: str
+    mesh: trimesh.Trimesh
+    p_FO: np.ndarray
+    scale: float
+    source: pathlib.Path | None
+    radius: float
+    is_convex: bool
+    pieces: tuple[trimesh.Trimesh, ...]
+    volume: float
+    bounding_sphere: tuple[np.ndarray, float]
+    is_watertight: bool
+    pieces_path: pathlib.Path | None = None
+
+    @property
+    def size(self) -> float:
+        """Largest extent of the axis-aligned bounding box [m]."""
+        return float(np.max(self.mesh.extents))
+
+    def __repr__(self) -> str:
+        e = self.mesh.extents * 1000
+        return (f"GraspObject({self.name!r}, {e[0]:.0f}x{e[1]:.0f}x{e[2]:.0f} mm, "
+                f"r={self.radius * 1000:.1f} mm, {len(self.pieces)} convex piece(s))")
+
+
+# ------------------------------------------------------------------ names and files
+
+
+def shipped_names() -> list[str]:
+    """Names of the meshes in ``objects/`` (objects and environments), sorted."""
+    return sorted(p.stem for p in OBJECTS_DIR.glob("*.obj"))
+
+
+def resolve_mesh_path(name_or_path: str | os.PathLike) -> pathlib.Path:
+    """The file of a shipped name (``"plane"``, ``"plane.obj"``) or an existing path.
+
+    Raises:
+        MeshError: neither an existing file nor a shipped name; the message lists the names.
+    """
+    path = pathlib.Path(name_or_path).expanduser()
+    if path.is_file():
+        return path.resolve()
+    if path.parent == pathlib.Path("."):
+        for candidate in (OBJECTS_DIR / path.name, OBJECTS_DIR / f"{path.name}.obj"):
+            if candidate.is_file():
+                return candidate
+    raise MeshError(f"no mesh file or shipped object named {str(name_or_path)!r}; give a path "
+                    f"to an OBJ/STL/PLY/OFF/GLB file or one of: {', '.join(shipped_names())}")
+
+
+def _load_raw(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces exactly as trimesh parses them (no processing)."""
+    if path.stat().st_size == 0:
+        raise MeshError(f"mesh file {str(path)!r} is empty; export the mesh again")
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise MeshError(f"cannot read {str(path)!r} as a mesh ({type(exc).__name__}: {exc}); "
+                        f"use one of {', '.join(MESH_SUFFIXES)}") from exc
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise MeshError(f"{str(path)!r} holds no triangle mesh ({type(loaded).__name__}); "
+                        "give a file with faces")
+    return np.asarray(loaded.vertices, dtype=float), np.asarray(loaded.faces)
+
+
+def read_mesh(source: str | os.PathLike | trimesh.Trimesh, scale: float = 1.0,
+              ) -> trimesh.Trimesh:
+    """Read, validate and repair a mesh; return it in file coordinates times ``scale``.
+
+    Repairs: merges duplicate vertices, drops degenerate, duplicate and unreferenced
+    elements, makes the winding consistent and outward, fills simple holes. A mesh that is
+    still open is returned with a warning (mass properties then are approximate).
+
+    Args:
+        source: a path, a shipped name, or a mesh.
+        scale: factor to metres, > 0.
+
+    Raises:
+        MeshError: missing or unreadable file, no faces, non-finite vertices, bad indices.
+        InputError: ``scale`` not a positive finite number.
+    """
+    if not (np.isscalar(scale) and np.isfinite(scale) and scale > 0):
+        raise InputError(f"scale={scale!r} must be a positive finite number (e.g. 0.001 for mm)")
+    if isinstance(source, trimesh.Trimesh):
+        label = "the given mesh"
+        vertices, faces = np.array(source.vertices, float), np.array(source.faces)
+    else:
+        path = resolve_mesh_path(source)
+        label = repr(str(path))
+        vertices, faces = _load_raw(path)
+    if len(faces) == 0 or len(vertices) == 0:
+        raise MeshError(f"{label} has no faces ({len(vertices)} vertices); give a surface mesh, "
+                        "not a point cloud or an empty file")
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0 or faces.max() >= len(vertices):
+        raise MeshError(f"{label} has faces that index missing vertices; repair the file")
+    bad = ~np.isfinite(vertices).all(axis=1)
+    if bad.any():
+        raise MeshError(f"{label} has NaN or inf coordinates in {int(bad.sum())} vertex(es) "
+                        f"(first: vertex {int(np.argmax(bad))}); repair the file")
+    mesh = trimesh.Trimesh(vertices * float(scale), faces, process=True, validate=True)
+    mesh.remove_unreferenced_vertices()
+    if len(mesh.faces) == 0:
+        raise MeshError(f"{label} has only degenerate faces; give a surface mesh")
+    trimesh.repair.fix_normals(mesh, multibody=True)
+    if not mesh.is_watertight:
+        try:  # closes triangular and quadrilateral holes only
+            trimesh.repair.fill_holes(mesh)
+            trimesh.repair.fix_normals(mesh, multibody=True)
+        except ImportError as exc:  # trimesh needs networkx for this; it is optional
+            LOGGER.debug("not filling holes (%s)", exc)
+    if not mesh.is_watertight:
+        LOGGER.warning("%s is not watertight (%d open edges); the centre of mass is the surface "
+                       "centroid and the volume is approximate", label, _open_edges(mesh))
+    return mesh
+
+
+def _open_edges(mesh: trimesh.Trimesh) -> int:
+    _, n = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+    return int((n == 1).sum())
+
+
+def _check_units(mesh: trimesh.Trimesh, label: str, scale: float) -> None:
+    size = float(np.max(mesh.extents))
+    if MIN_SIZE <= size <= MAX_SIZE:
+        return
+    if size > MAX_SIZE:
+        guesses = [(0.001, "millimetres"), (0.01, "centimetres"), (0.0254, "inches")]
+        side = f"larger than {MAX_SIZE:g} m"
+    else:
+        guesses = [(1000.0, "kilometres, or a scale applied twice"), (100.0, "a wrong scale")]
+        side = f"smaller than {MIN_SIZE * 1000:g} mm"
+    factor, unit = next(((f, u) for f, u in guesses if MIN_SIZE <= size * f <= MAX_SIZE),
+                        guesses[0])
+    raise UnitsError(f"{label} is {size:.4g} m across at scale {scale:g}, {side}: probably in "
+                     f"{unit}; pass --scale {scale * factor:g} (scale={scale * factor:g})")
+
+
+def _centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
+    if mesh.is_watertight and mesh.volume > 0:
+        return np.asarray(mesh.center_mass, float)
+    return np.asarray(mesh.centroid, float)  # area-weighted surface centroid
+
+
+def is_convex_mesh(mesh: trimesh.Trimesh) -> bool:
+    """Whether a closed mesh is convex: its hull is less than 0.1 % larger (False if open)."""
+    if not mesh.is_watertight or mesh.volume <= 0:
+        return False
+    return mesh.convex_hull.volume <= mesh.volume * (1 + _CONVEX_TOL)
+
+
+# ------------------------------------------------------------------ convex pieces and cache
+
+
+def pieces_key(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> str:
+    """Cache key: a hash of the scaled mesh's vertex and face bytes and of the parameters."""
+    h = hashlib.sha256()
+    h.update(f"drake_grasp pieces v{_CACHE_FORMAT} {params.key_text()}".encode())
+    h.update(np.ascontiguousarray(mesh_F.vertices, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(mesh_F.faces, dtype="<i8").tobytes())
+    return h.hexdigest()[:20]
+
+
+def default_cache_dir(source: pathlib.Path | None = None) -> pathlib.Path:
+    """Where new pieces go: $DRAKE_GRASP_CACHE, objects/.cache/, or ~/.cache/drake_grasp."""
+    if os.environ.get("DRAKE_GRASP_CACHE"):
+        return pathlib.Path(os.environ["DRAKE_GRASP_CACHE"]).expanduser()
+    if source is not None and OBJECTS_DIR in source.resolve().parents:
+        return OBJECTS_DIR / ".cache"
+    xdg = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"
+    return pathlib.Path(xdg) / "drake_grasp"
+
+
+def write_pieces(path: pathlib.Path, pieces: Iterable[trimesh.Trimesh], key: str) -> None:
+    """Write pieces as one .npz, atomically and byte-reproducibly (fixed zip timestamps)."""
+    pieces = list(pieces)
+    arrays = {
+        "key": np.array(key),
+        "vertices": np.concatenate([p.vertices for p in pieces]).astype("<f8"),
+        "faces": np.concatenate([p.faces for p in pieces]).astype("<i4"),
+        "vertex_counts": np.array([len(p.vertices) for p in pieces], "<i8"),
+        "face_counts": np.array([len(p.faces) for p in pieces], "<i8"),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zf:
+            for name, array in arrays.items():
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                with zf.open(info, "w") as entry:
+                    np.lib.format.write_array(entry, array, allow_pickle=False)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a cache entry is ordinary data
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_pieces(path: pathlib.Path, key: str) -> tuple[trimesh.Trimesh, ...] | None:
+    """Pieces stored by :func:`write_pieces`, or None if the file is unusable or stale."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) != key:
+                return None
+            v, f = data["vertices"], data["faces"]
+            vc, fc = data["vertex_counts"], data["face_counts"]
+    except Exception as exc:  # a damaged entry is a cache miss, not an error
+        LOGGER.warning("ignoring unreadable pieces file %s (%s)", path, exc)
+        return None
+    vo, fo = np.r_[0, np.cumsum(vc)], np.r_[0, np.cumsum(fc)]
+    return tuple(trimesh.Trimesh(v[vo[i]:vo[i + 1]], f[fo[i]:fo[i + 1]], process=False)
+                 for i in range(len(vc)))
+
+
+def _run_coacd(body: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
+    import coacd
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(
+        coacd.Mesh(body.vertices, body.faces), threshold=params.threshold,
+        max_convex_hull=params.max_convex_hull, max_ch_vertex=params.max_ch_vertex,
+        mcts_iterations=params.mcts_iterations, seed=params.seed,
+        preprocess_mode="off" if body.is_watertight else "auto")
+    return [trimesh.convex.convex_hull(v) for v, _ in parts if len(v) >= 4]
+
+
+def decompose_mesh(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
+    """Convex pieces: each convex body's hull, CoACD on each non-convex body."""
+    bodies = mesh_F.split(only_watertight=False) if mesh_F.body_count > 1 else [mesh_F]
+    pieces: list[trimesh.Trimesh] = []
+    for body in bodies:
+        if is_convex_mesh(body):
+            pieces.append(body.convex_hull)
+            continue
+        try:
+            found = _run_coacd(body, params)
+        except Exception as exc:
+            found = []
+            LOGGER.warning("CoACD failed (%s); using the convex hull of that body", exc)
+        pieces.extend(found or [body.convex_hull])
+    return pieces
+
+
+def convex_pieces(mesh_F: trimesh.Trimesh, *, params: DecompositionParams | None = None,
+                  source: pathlib.Path | None = None, cache_dir: pathlib.Path | None = None,
+                  ) -> tuple[tuple[trimesh.Trimesh, ...], pathlib.Path | None]:
+    """Convex pieces covering a non-convex mesh, from the cache or from CoACD.
+
+    Args:
+        mesh_F: the repaired mesh in file coordinates after scale [m].
+        params: CoACD settings (part of the cache key).
+        source: the mesh file (chooses the default cache directory).
+        cache_dir: where to look for and write entries; default :func:`default_cache_dir`.
+
+    Returns:
+        (pieces in the coordinates of ``mesh_F``, the cache file they are stored in).
+    """
+    params = params or DecompositionParams()
+    key = pieces_key(mesh_F, params)
+    cache_dir = pathlib.Path(cache_dir) if cache_dir is not None else default_cache_dir(source)
+    for path in [*sorted(PIECES_DIR.glob(f"*-{key}.npz")), cache_dir / f"{key}.npz"]:
+        if path.is_file() and (found := read_pieces(path, key)) is not None:
+            LOGGER.debug("convex pieces from %s", path)
+            return found, path
+    label = source.name if source else "the mesh"
+    LOGGER.info("decomposing %s into convex pieces with CoACD (once; cached in %s)", label,
+                cache_dir)
+    t0 = time.perf_counter()
+    pieces = tuple(decompose_mesh(mesh_F, params))
+    LOGGER.info("%s: %d convex pieces in %.1f s", label, len(pieces), time.perf_counter() - t0)
+    path = cache_dir / f"{key}.npz"
+    try:
+        write_pieces(path, pieces, key)
+    except OSError as exc:
+        LOGGER.warning("cannot cache convex pieces in %s (%s); set DRAKE_GRASP_CACHE", path, exc)
+        path = None
+    return pieces, path
+
+
+# ------------------------------------------------------------------ loading
+
+
+def _build(name: str, mesh_F: trimesh.Trimesh, p_FO: np.ndarray, scale: float,
+           source: pathlib.Path | None, decompose: bool, params: DecompositionParams | None,
+           cache_dir: pathlib.Path | None) -> GraspObject:
+    mesh_O = mesh_F.copy()
+    mesh_O.apply_translation(-p_FO)
+    is_convex = is_convex_mesh(mesh_O)
+    pieces_path = None
+    if is_convex or not decompose:
+        pieces = (mesh_O.convex_hull,)
+    else:
+        pieces_F, pieces_path = convex_pieces(mesh_F, params=params, source=source,
+                                              cache_dir=cache_dir)
+        pieces = tuple(trimesh.Trimesh(p.vertices - p_FO, p.faces, process=False)
+                       for p in pieces_F)
+    centre, sphere_r = trimesh.nsphere.minimum_nsphere(mesh_O.vertices)
+    return GraspObject(
+        name=name, mesh=mesh_O, p_FO=np.asarray(p_FO, float).copy(), scale=float(scale),
+        source=source, radius=float(np.linalg.norm(mesh_O.vertices, axis=1).max()),
+        is_convex=is_convex, pieces=pieces, volume=float(mesh_O.volume),
+        bounding_sphere=(np.asarray(centre, float), float(sphere_r)),
+        is_watertight=bool(mesh_O.is_watertight), pieces_path=pieces_path)
+
+
+def _name_and_source(name_or_path, name: str | None):
+    if isinstance(name_or_path, trimesh.Trimesh):
+        return name or "mesh", None
+    source = resolve_mesh_path(name_or_path)
+    return name or source.stem, source
+
+
+def load_object(name_or_path: str | os.PathLike | trimesh.Trimesh, *, scale: float = 1.0,
+                decompose: bool = True, name: str | None = None, check_units: bool = True,
+                params: DecompositionParams | None = None,
+                cache_dir: str | os.PathLike | None = None) -> GraspObject:
+    """Load a graspable object in its centre-of-mass frame O.
+
+    Args:
+        name_or_path: a shipped name (``"mug"``, ``"plane.obj"``), a mesh file, or a mesh.
+        scale: factor from the file's units to metres (0.001 for millimetres).
+        decompose: split a non-convex mesh into convex pieces (CoACD, cached); if False the
+            single piece is the convex hull.
+        name: the object's name; default the file stem.
+        check_units: raise :class:`UnitsError` when the object is outside [5 mm, 2 m].
+        params: CoACD settings.
+        cache_dir: overrides :func:`default_cache_dir`.
+
+    Raises:
+        MeshError: unknown name, unreadable/empty file, no faces, NaN vertices.
+        UnitsError: the scaled object is larger than 2 m or smaller than 5 mm.
+    """
+    name, source = _name_and_source(name_or_path, name)
+    mesh_F = read_mesh(name_or_path if source is None else source, scale)
+    label = repr(str(source)) if source else f"mesh {name!r}"
+    if check_units:
+        _check_units(mesh_F, label, scale)
+    return _build(name, mesh_F, _centre_of_mass(mesh_F), scale, source, decompose, params,
+                  cache_dir)
+
+
+def load_environment(name_or_path: str | os.PathLike | trimesh.Trimesh, obj: GraspObject, *,
+                     scale: float | None = None, decompose: bool = True,
+                     name: str | None = None, params: DecompositionParams | None = None,
+                     cache_dir: str | os.PathLike | None = None) -> GraspObject:
+    """Load an environment (table, obstacles) authored in the file coordinates of ``obj``.
+
+    The mesh is scaled (default ``obj.scale``) and shifted by ``-obj.p_FO`` into the object's
+    frame O, not recentred; so ``p_FO`` is ``obj.p_FO`` and ``radius`` is measured from the
+    object's centre of mass.
+    """
+    scale = obj.scale if scale is None else scale
+    name, source = _name_and_source(name_or_path, name)
+    mesh_F = read_mesh(name_or_path if source is None else source, scale)
+    _check_units(mesh_F, repr(str(source)) if source else f"mesh {name!r}", scale)
+    return _build(name, mesh_F, obj.p_FO, scale, source, decompose, params, cache_dir)
+
+
+# ------------------------------------------------------------------ the paper's scenes
+
+
+def _read_scenes() -> tuple[dict, dict]:
+    table = json.loads((OBJECTS_DIR / "scenes.json").read_text())["scenes"]
+    scenes = {k: (v["object"], tuple(v["environment"])) for k, v in table.items()}
+    paper = {k: dict(v["paper"]) for k, v in table.items()}
+    return scenes, paper
+
+
+SCENES, PAPER_TABLE3 = _read_scenes()
+"""SCENES: the twelve scenes of Table 3, name -> (object name, environment names).
+PAPER_TABLE3: name -> the paper's figures (Q_LP, r_ball, time_s, tested, fc)."""
+
+
+def load_scene(scene: str, **kwargs) -> tuple[GraspObject, tuple[GraspObject, ...]]:
+    """The object and environments of one of :data:`SCENES`; kwargs go to load_object."""
+    if scene not in SCENES:
+        raise InputError(f"unknown scene {scene!r}; choose one of: {', '.join(SCENES)}")
+    obj_name, env_names = SCENES[scene]
+    obj = load_object(obj_name, **kwargs)
+    return obj, tuple(load_environment(e, obj) for e in env_names)
