@@ -117,6 +117,8 @@ def write_atomically(out_dir, files: dict[str, Callable[[pathlib.Path], None]]) 
     """
     out = pathlib.Path(out_dir).expanduser()
     out.mkdir(parents=True, exist_ok=True)
+    umask = os.umask(0o022)
+    os.umask(umask)
     temps: dict[str, pathlib.Path] = {}
     try:
         for name, writer in files.items():
@@ -124,6 +126,7 @@ def write_atomically(out_dir, files: dict[str, Callable[[pathlib.Path], None]]) 
             os.close(fd)
             temps[name] = pathlib.Path(tmp)
             writer(temps[name])
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         for name, tmp in temps.items():
             os.replace(tmp, out / name)
     finally:
@@ -170,9 +173,3 @@ def plot_quality(path, history: Sequence[dict], *, label: str, title: str) -> No
     fig.tight_layout()
     fig.savefig(path, format="png")
 
-
-def require_keys(payload: dict, keys: Sequence[str]) -> None:
-    """Raises InputError if a result dict lacks one of ``keys`` (for consumers of the JSON)."""
-    missing = [k for k in keys if k not in payload]
-    if missing:
-        raise InputError(f"result JSON lacks keys {missing}; was it written by drake_grasp.plan?")
