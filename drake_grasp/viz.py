@@ -4,16 +4,17 @@ Everything is drawn in the object frame O, which is Meshcat's world frame (the o
 the origin, its centre of mass at O). Paths live under ``/drake_grasp``:
 
 - ``object``, ``environment/<i>``: the meshes of :class:`~drake_grasp.objects.GraspObject`;
-- ``hand/<frame>``: the hand's illustration geometry, taken from the scene's SceneGraph and posed
-  from the plant (one Meshcat path per SceneGraph frame, so a grasp is a few ``SetTransform``);
+- ``hand/<link>/<k>``: the hand's illustration geometry, taken from the scene's SceneGraph and
+  posed from the plant (one Meshcat path per link, so a new grasp is ten ``SetTransform``);
 - ``contacts/points``, ``contacts/normals``, ``contacts/cones``: contact points, inward normals
   and the linearized m-sided friction cones of eq. (2);
 - ``axes``: central axes of the grasp wrench (eq. 7) for forces sampled inside the cones (§3.2);
-- ``tried``, ``best``: the hands of a recorded search (:class:`SearchRecorder`).
+- ``tried``, ``best``, ``best_contacts``: the hands of a recorded search (:class:`SearchRecorder`).
 
-A viewer works with a live server (``start_meshcat()`` prints nothing; the CLI prints the URL)
-and with a headless one in tests; :meth:`GraspViewer.write_html` writes a self-contained page
-(three.js, the meshes and the replay embedded) that opens offline.
+A viewer works with a live server (:func:`start_meshcat` logs its URL) and with a headless one
+in tests (``Meshcat(port=0)``); :func:`write_scene_html` writes a self-contained page (three.js,
+the meshes and the replay embedded) that opens offline, and :func:`screenshot_html` takes a
+picture of such a page with headless Chromium.
 """
 
 from __future__ import annotations
