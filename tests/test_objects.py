@@ -404,3 +404,14 @@ def test_pieces_file_round_trip_is_byte_reproducible(tmp_path):
         np.testing.assert_array_equal(p.vertices, q.vertices)
         np.testing.assert_array_equal(p.faces, q.faces)
     assert dg.read_pieces(tmp_path / "a.npz", "other key") is None
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".stl", ".ply", ".off", ".glb"])
+def test_reads_every_common_format(tmp_path, suffix):
+    mesh = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=24)
+    mesh.apply_translation([0.01, 0.02, 0.05])
+    mesh.export(tmp_path / f"can{suffix}")
+    obj = dg.load_object(tmp_path / f"can{suffix}")
+    assert obj.name == "can" and obj.is_convex and obj.is_watertight
+    assert obj.volume == pytest.approx(mesh.volume, rel=1e-5)
+    np.testing.assert_allclose(obj.p_FO, [0.01, 0.02, 0.05], atol=1e-6)
