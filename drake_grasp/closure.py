@@ -10,8 +10,9 @@
    strict test: 0 ∈ int conv(T ∪ {0}) ⇔ 0 ∈ int conv(T) ⇔ cone(T) = R³. We exclude them.
    The check is exact and qhull-free: cone(T) ≠ R³ iff some plane through 0 has every t on
    one side, and if one exists then one exists that contains two of the t (an extreme ray
-   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs (after keeping, for
-   large sets, only the two extreme torques of each contact's planar sector). "Strictly":
+   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs. For large sets each
+   contact's torques (a planar sector ⊥ d_i) are first replaced by its two bounding rays, or
+   by ±e1, ±e2 when they fill the plane. "Strictly":
    a candidate plane with ``max_k u·t_k <= tol16 · max_k |t_k|`` (|u| = 1, tol16 = 1e-9) fails it.
 3. The LP (14)-(15): ``min fᵀx  s.t.  A x = [-z_k; 0], x >= 0`` with ``A = [v_ij; t_ij]``,
    weights ``f = n`` on contact k's coefficients and 1 elsewhere. Infeasible → not FC,
@@ -24,6 +25,17 @@ negated cone; (16) says the torques fill R³; together every wrench (f, t) = (f'
 is reachable. Note Q_LP does not depend on r (the torque rows equal zero) but does depend on
 the edge scaling (``"unit"`` multiplies it by sqrt(1 + mu²)), on m, on the contact frames
 and on k.
+
+**Table 1 of the paper** (grasp 1 = Liu's grasp, μ = 0.5) is reproduced to all printed
+digits by m = 20, ``scaling="unit"``: Q_LP(c1..c4) = 7.7584, 12.4434, 8.5620, 3.1086 (paper
+7.758, 12.443, 8.562, 3.109). Its r_ball = 0.063 is matched by m = 20, ``"normal"`` edges,
+torques about the coordinate origin divided by r = max |c_i| = 2.332 (0.0631); with two
+printed digits other conventions round to 0.063 too (``benchmarks/results/fc_test.md``).
+
+**Where the paper is loose.** §6.1 checks the LP before (16), Algorithm 1 the reverse (same
+answer; we test (16) first, it is cheaper). §6.1.2 cites "(17)", meaning (16). It calls
+Q_LP "independent of the chosen point c_i" while its Table 1 shows 3.1 to 12.4 for one
+grasp: Q_LP depends on the reduction point. Dividing torques by r does not change Q_LP.
 
 **Baselines.** :func:`hull_force_closure` (origin strictly inside conv(w_ij), qhull),
 :func:`ray_shooting_force_closure` (Liu 2000: an LP in 6 variables with nm inequalities),
@@ -130,46 +142,50 @@ def _positively_span(t: np.ndarray, tol: float) -> bool:
 
 
 def _sector_extremes(t: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Keeps, per contact, the two bounding torques of its planar sector.
+    """Replaces each contact's planar torque set by a few vectors with the same positive hull.
+
+    The torques t_ij = d_i × v_ij of contact i lie in the plane ⊥ d_i. If their largest
+    angular gap exceeds π they span a pointed sector, kept as its two bounding torques; if it
+    is below π they span the whole plane, kept as ±e1, ±e2 of that plane; otherwise (a half
+    plane, or a vanishing torque) all m are kept.
 
     Args:
-        t: (c, m, 3) torques d_i × v_ij of c contacts, each set in the plane ⊥ d_i.
-        d: (c, 3) lever arms.
+        t: (c, m, 3) torques of c contacts.
+        d: (c, 3) lever arms d_i.
 
     Returns:
         (K, 3) torques with the same positive hull as t.
     """
-    c, m, _ = t.shape
+    m = t.shape[1]
     dn = np.linalg.norm(d, axis=1)
     live = dn > 1e-12 * max(float(dn.max()), 1e-300)
     t, d, dn = t[live], d[live], dn[live]
     if t.shape[0] == 0:
         return np.zeros((0, 3))
     e3 = d / dn[:, None]
-    e1 = t[:, 0, :] - np.einsum("ij,ij->i", t[:, 0, :], e3)[:, None] * e3
-    # a basis of each plane from a reference torque (fall back to any vector ⊥ d)
-    fallback = contact_frames(e3)[:, :, 0]
-    n1 = np.linalg.norm(e1, axis=1)
-    small = n1 <= 1e-9 * np.linalg.norm(t, axis=2).max(axis=1)
-    e1[small] = fallback[small]
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e1 = contact_frames(e3)[:, :, 0]  # any unit vector ⊥ d_i
     e2 = cross(e3, e1)
     alpha = np.einsum("cmk,ck->cm", t, e1)
     beta = np.einsum("cmk,ck->cm", t, e2)
     length = np.hypot(alpha, beta)
-    phi = np.arctan2(beta, alpha)
-    order = np.argsort(phi, axis=1)
-    sphi = np.take_along_axis(phi, order, axis=1)
+    sphi = np.sort(np.arctan2(beta, alpha), axis=1)
     gaps = np.diff(np.concatenate((sphi, sphi[:, :1] + 2 * np.pi), axis=1), axis=1)
     big = np.argmax(gaps, axis=1)
-    rows = np.arange(t.shape[0])
-    # pointed sector: the largest angular gap exceeds π and no torque vanishes
-    pointed = (gaps[rows, big] > np.pi + 1e-9) & (length.min(axis=1) > 1e-12 * length.max(axis=1))
-    first = order[rows, (big + 1) % m]  # the ray after the gap, going counter-clockwise
-    last = order[rows, big]  # the ray before the gap
-    kept = [t[pointed, :, :][np.arange(int(pointed.sum())), first[pointed]],
-            t[pointed, :, :][np.arange(int(pointed.sum())), last[pointed]],
-            t[~pointed].reshape(-1, 3)]
+    widest = gaps[np.arange(len(big)), big]
+    clean = length.min(axis=1) > 1e-9 * length.max(axis=1)
+    pointed = clean & (widest > np.pi + 1e-9)
+    plane = clean & (widest < np.pi - 1e-9)
+    kept = [t[~(pointed | plane)].reshape(-1, 3)]
+    if pointed.any():
+        order = np.argsort(np.arctan2(beta[pointed], alpha[pointed]), axis=1)
+        rows = np.arange(int(pointed.sum()))
+        tp = t[pointed]
+        kept.append(tp[rows, order[rows, big[pointed]]])  # the ray before the gap
+        kept.append(tp[rows, order[rows, (big[pointed] + 1) % m]])  # the ray after it
+    if plane.any():
+        size = length[plane].max(axis=1)[:, None]
+        a, b = e1[plane] * size, e2[plane] * size
+        kept += [a, -a, b, -b]
     return np.concatenate(kept, axis=0)
 
 

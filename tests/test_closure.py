@@ -123,6 +123,21 @@ def test_condition_16_pruning_keeps_the_answer():
         assert condition_16(t, d[1:]) is _positively_span(t.reshape(-1, 3), 1e-9)
 
 
+def test_condition_16_pruning_on_a_many_contact_grasp():
+    # the glass grasp (18 contacts, mu = 1): most contacts' torques fill their whole plane
+    from drake_grasp.paths import EXAMPLES_DIR
+    import json
+
+    data = json.loads((EXAMPLES_DIR / "glass_18_contacts.json").read_text())
+    points, normals = np.array(data["points"]), np.array(data["normals"])
+    v = friction_cone_edges(normals, 0.3, 8)
+    for k in range(len(points)):
+        d = points - points[k]
+        t = np.cross(d[:, None, :], v)
+        others = np.r_[0:k, k + 1:len(points)]
+        assert condition_16(t[others], d[others]) is _positively_span(t[others].reshape(-1, 3), 1e-9)
+
+
 def test_result_fields_and_solvers():
     for solver in ("clarabel", "clp"):
         result = force_closure(LIU_POINTS, LIU_NORMALS, 0.5, 8, solver=solver)
@@ -217,13 +232,13 @@ def test_random_grasps_agree_with_hull_and_ray_shooting():
     # a seeded subset for CI; benchmarks/fc_agreement.py runs 10,000 (results/fc_agreement.md)
     rng = np.random.default_rng(0)
     counts = {True: 0, False: 0}
-    for _ in range(600):
+    for _ in range(1200):
         points, normals, mu, m = random_grasp(rng)
         paper = force_closure(points, normals, mu, m).force_closure
         w = primitive_wrenches(points, normals, mu, m)
         assert paper is hull_force_closure(w) is ray_shooting_force_closure(w)
         counts[paper] += 1
-    assert min(counts.values()) > 150  # both outcomes well represented
+    assert min(counts.values()) > 300  # both outcomes well represented
 
 
 def test_linearized_fc_implies_exact_fc_and_they_converge():

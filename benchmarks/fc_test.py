@@ -1,0 +1,172 @@
+"""The paper's Fig. 5 comparison: Algorithm 1's LP versus Liu's ray-shooting LP, side by side.
+
+Cases: Liu's grasp (§3.2.1) at μ = 0.3 (not FC) and μ = 0.5 (FC), and an 18-contact glass
+grasp at μ = 1 (``examples/glass_18_contacts.json``), for m ∈ {4, 8, 12, 16, 20, 30, 50}.
+For each: the median wall time per test of the paper's test (condition (16) + LP (14)) and of
+the ray-shooting test (rank check + LP), with the same solver (Clarabel and Clp), their ratio,
+and the time of r_ball (qhull, QJ). "solve" columns time the solver call alone on the same
+program. Also reproduces Table 1 (grasp 1) and reports which conventions do it.
+
+    python benchmarks/fc_test.py [--quick]
+
+Prints the tables and writes ``benchmarks/results/fc_test.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_grasp.closure import ForceClosureLP, RayShootingLP, force_closure
+from drake_grasp.contacts import primitive_wrenches
+from drake_grasp.metrics import r_ball
+from drake_grasp.paths import EXAMPLES_DIR
+
+RESULTS = Path(__file__).resolve().parent / "results" / "fc_test.md"
+EDGES = (4, 8, 12, 16, 20, 30, 50)
+
+
+def load(name: str):
+    data = json.loads((EXAMPLES_DIR / name).read_text())
+    return np.array(data["points"]), np.array(data["normals"]), data
+
+
+def median_time(fn, budget_s: float, max_reps: int, min_reps: int = 3) -> float:
+    """Median wall time of fn() [s]: repeated until the budget or max_reps is spent."""
+    fn()  # warm up (builds nothing new: programs are made before)
+    times = []
+    spent = 0.0
+    while len(times) < min_reps or (spent < budget_s and len(times) < max_reps):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+        spent += times[-1]
+    return float(np.median(times))
+
+
+def us(seconds: float) -> str:
+    return f"{seconds * 1e6:.0f}"
+
+
+def compare(points, normals, mu, m, center, radius, budget, reps):
+    n = len(points)
+    row = {}
+    w = primitive_wrenches(points, normals, mu, m, center=center, radius=radius)
+    for solver in ("clarabel", "clp"):
+        lp = ForceClosureLP(n, m, solver)
+        ray = RayShootingLP(n * m, solver)
+        result = lp.solve(points, normals, mu, radius=radius)
+        fc_ray = ray.solve(w)
+        row[f"paper_{solver}"] = median_time(lambda: lp.solve(points, normals, mu, radius=radius), budget, reps)
+        row[f"ray_{solver}"] = median_time(
+            lambda: ray.solve(primitive_wrenches(points, normals, mu, m, center=center, radius=radius)), budget, reps)
+        if result.failed != "condition_16":  # the program holds this grasp's data
+            row[f"paper_solve_{solver}"] = median_time(lambda: lp._solver.Solve(lp.prog, None, None), budget, reps)
+        row[f"ray_solve_{solver}"] = median_time(lambda: ray._solver.Solve(ray.prog, None, None), budget, reps)
+        row["fc"], row["fc_ray"], row["q_lp"] = result.force_closure, fc_ray, result.q_lp
+    big = n * m > 400
+    row["r_ball"] = median_time(lambda: r_ball(w), budget * (3 if big else 1), 3 if big else reps, min_reps=1)
+    row["r_ball_value"] = r_ball(w)
+    row["hot_clarabel"] = median_time(
+        lambda: force_closure(points, normals, mu, m, radius=radius, validate=False), budget, reps)
+    row["hot_clp"] = median_time(
+        lambda: force_closure(points, normals, mu, m, radius=radius, solver="clp", validate=False), budget, reps)
+    return row
+
+
+def table_1_lines(points, normals):
+    paper_q = np.array([7.758, 12.443, 8.562, 3.109])
+    lines = ["## Table 1, grasp 1 (Liu's grasp, μ = 0.5)", "",
+             "Q_LP at reduction points c1..c4 (paper: 7.758, 12.443, 8.562, 3.109). Q_LP does not depend",
+             "on the torque radius. Closest (m, scaling) over m = 3..40, first edge along an object axis:", "",
+             "| m | scaling | c1 | c2 | c3 | c4 | max rel. error |", "|---|---|---|---|---|---|---|"]
+    rows = []
+    for m in range(3, 41):
+        for scaling in ("normal", "unit"):
+            q = np.array([force_closure(points, normals, 0.5, m, reduction_point=k, scaling=scaling, solver="clp").q_lp
+                          for k in range(4)])
+            rows.append((float(np.max(np.abs(q - paper_q) / paper_q)), m, scaling, q))
+    rows.sort(key=lambda r: r[0])
+    for err, m, scaling, q in rows[:5]:
+        lines.append(f"| {m} | {scaling} | " + " | ".join(f"{x:.4f}" for x in q) + f" | {err:.1e} |")
+    lines += ["", "r_ball (paper: 0.063) at m = 20 for torque origins and radii (values that round to 0.063 in bold):",
+              "", "| edges | torque origin | radius r | r_ball |", "|---|---|---|---|"]
+    centroid = points.mean(axis=0)
+    for scaling in ("normal", "unit"):
+        for origin_name, origin in (("coordinate origin o", np.zeros(3)), ("contact centroid", centroid)):
+            dist = np.linalg.norm(points - origin, axis=1)
+            for radius_name, radius in (("1", 1.0), ("max_i |c_i - origin|", dist.max()), ("mean_i |c_i - origin|", dist.mean())):
+                value = r_ball(primitive_wrenches(points, normals, 0.5, 20, center=origin, radius=radius, scaling=scaling))
+                text = f"{value:.4f}"
+                if round(value, 3) == 0.063:
+                    text = f"**{text}**"
+                lines.append(f"| {scaling} | {origin_name} | {radius_name} = {radius:.3f} | {text} |")
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="short time budgets (a smoke run)")
+    args = parser.parse_args()
+    budget, reps = (0.05, 20) if args.quick else (0.4, 400)
+    liu_p, liu_n, _ = load("liu_grasp.json")
+    glass_p, glass_n, glass = load("glass_18_contacts.json")
+    cases = [("Liu, μ = 0.3", liu_p, liu_n, 0.3, np.zeros(3), 1.0),
+             ("Liu, μ = 0.5", liu_p, liu_n, 0.5, np.zeros(3), 1.0),
+             ("glass n = 18, μ = 1", glass_p, glass_n, 1.0, np.array(glass["center"]), glass["radius"])]
+    header = ("| case | m | FC | paper Clarabel [µs] | ray Clarabel [µs] | ratio | paper Clp [µs] | ray Clp [µs] | ratio "
+              "| solve only: paper / ray Clarabel [µs] | solve only: paper / ray Clp [µs] | r_ball [µs] |")
+    lines = [header, "|" + "---|" * 12]
+    ratios = {"clarabel": {}, "clp": {}}
+    hot = {}
+    for name, points, normals, mu, center, radius in cases:
+        for m in EDGES:
+            row = compare(points, normals, mu, m, center, radius, budget, reps)
+            if m == 8:
+                hot[name] = (row["hot_clarabel"], row["hot_clp"])
+            cells = [name, str(m), ("FC" if row["fc"] else "not FC") + ("" if row["fc"] == row["fc_ray"] else " (ray differs!)")]
+            for solver in ("clarabel", "clp"):
+                ratio = row[f"paper_{solver}"] / row[f"ray_{solver}"]
+                ratios[solver].setdefault(name, []).append((m, ratio))
+                cells += [us(row[f"paper_{solver}"]), us(row[f"ray_{solver}"]), f"{ratio:.2f}"]
+            for solver in ("clarabel", "clp"):
+                paper_solve = row.get(f"paper_solve_{solver}")
+                cells.append(f"{us(paper_solve) if paper_solve else '-'} / {us(row[f'ray_solve_{solver}'])}")
+            cells.append(us(row["r_ball"]))
+            lines.append("| " + " | ".join(cells) + " |")
+            print(lines[-1], flush=True)
+    summary = ["", "Mean ratio paper-test time / ray-shooting time for m ∈ [8, 50] (paper's claim: 0.39 for",
+               "μ = 0.3, 0.57 for μ = 0.5, 0.44 for the 18-contact grasp with m ∈ [8, 20]):", "",
+               "| case | Clarabel | Clp |", "|---|---|---|"]
+    for name, *_ in cases:
+        mean = {s: np.mean([r for m, r in ratios[s][name] if m >= 8]) for s in ratios}
+        summary.append(f"| {name} | {mean['clarabel']:.2f} | {mean['clp']:.2f} |")
+    summary += ["", "Hot path, n = 4, m = 8, program reused, `force_closure(..., validate=False)`, median [µs]:", "",
+                "| case | Clarabel | Clp |", "|---|---|---|"]
+    for name, (clarabel, clp) in hot.items():
+        summary.append(f"| {name} | {us(clarabel)} | {us(clp)} |")
+    text = "\n".join([
+        "# FC-test timings (paper Fig. 5) and Table 1",
+        "",
+        f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
+        f"run {time.strftime('%Y-%m-%d %H:%M')}; medians of repeated runs, programs built once.",
+        "The machine is shared (2 cores), so absolute figures are noisy; ratios are more stable.",
+        "paper = condition (16) + LP (14)-(15) (`ForceClosureLP.solve`); ray = rank check + Liu's",
+        "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
+        "",
+        *lines, *summary, "", *table_1_lines(liu_p, liu_n), "",
+    ])
+    print("\n".join(summary))
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(text)
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
