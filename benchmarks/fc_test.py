@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import time
 from pathlib import Path
@@ -101,7 +100,7 @@ def table_1_lines(points, normals):
     for scaling in ("normal", "unit"):
         for origin_name, origin in (("coordinate origin o", np.zeros(3)), ("contact centroid", centroid)):
             dist = np.linalg.norm(points - origin, axis=1)
-            for radius_name, radius in (("1", 1.0), ("max_i |c_i - origin|", dist.max()), ("mean_i |c_i - origin|", dist.mean())):
+            for radius_name, radius in (("1", 1.0), ("max_i ‖c_i − origin‖", dist.max()), ("mean_i ‖c_i − origin‖", dist.mean())):
                 value = r_ball(primitive_wrenches(points, normals, 0.5, 20, center=origin, radius=radius, scaling=scaling))
                 text = f"{value:.4f}"
                 if round(value, 3) == 0.063:
@@ -147,7 +146,7 @@ def main() -> None:
     for name, *_ in cases:
         mean = {s: np.mean([r for m, r in ratios[s][name] if m >= 8]) for s in ratios}
         summary.append(f"| {name} | {mean['clarabel']:.2f} | {mean['clp']:.2f} |")
-    summary += ["", "Hot path, n = 4, m = 8, program reused, `force_closure(..., validate=False)`, median [µs]:", "",
+    summary += ["", "Hot path at m = 8 (Liu: n = 4), program reused, `force_closure(..., validate=False)`, median [µs]:", "",
                 "| case | Clarabel | Clp |", "|---|---|---|"]
     for name, (clarabel, clp) in hot.items():
         summary.append(f"| {name} | {us(clarabel)} | {us(clp)} |")

@@ -49,7 +49,6 @@ not thread-safe (use one :class:`ForceClosureLP` per thread).
 from __future__ import annotations
 
 import dataclasses
-import logging
 import math
 import time
 
@@ -59,6 +58,7 @@ from pydrake.solvers import (
     ClpSolver,
     MathematicalProgram,
     SolutionResult,
+    SolverOptions,
 )
 
 from drake_grasp.contacts import (
@@ -82,8 +82,6 @@ __all__ = [
     "hull_force_closure",
     "ray_shooting_force_closure",
 ]
-
-_log = logging.getLogger("drake_grasp")
 
 SOLVERS = {"clarabel": ClarabelSolver, "clp": ClpSolver}
 TOL16 = 1e-9  # relative margin of condition (16), see the module docstring
@@ -243,13 +241,21 @@ class ForceClosureLP:
         n: number of contacts (>= 1).
         m: number of cone edges (>= 3).
         solver: ``"clarabel"`` (interior point, as in the paper; default) or ``"clp"``.
+        solver_options: optional ``{name: value}`` passed to the solver, e.g.
+            ``{"iterative_refinement_enable": False}`` makes Clarabel ~30 % faster on these
+            small LPs (same answers on Liu's grasp; not the default).
     """
 
-    def __init__(self, n: int, m: int, solver: str = "clarabel"):
+    def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None):
         if n < 1 or m < 3:
             raise InputError(f"ForceClosureLP needs n >= 1 and m >= 3, got n={n}, m={m}")
         self.n, self.m, self.solver = int(n), int(m), solver
         self._solver = _make_solver(solver)
+        self._options = None
+        if solver_options:
+            self._options = SolverOptions()
+            for name, value in solver_options.items():
+                self._options.SetOption(self._solver.solver_id(), name, value)
         size = self.n * self.m
         self.prog = MathematicalProgram()
         self.x = self.prog.NewContinuousVariables(size, "x")
@@ -330,7 +336,7 @@ class ForceClosureLP:
         self._b[:3] = -z / math.sqrt(float(z @ z))
         self._eq.UpdateCoefficients(A, self._b)
         self._set_reduction_point(k)
-        result = self._solver.Solve(self.prog, None, None)
+        result = self._solver.Solve(self.prog, None, self._options)
         status = result.get_solution_result()
         if status == SolutionResult.kSolutionFound:
             return ForceClosureResult(True, float(result.get_optimal_cost()), True, None, _status_name(status),
