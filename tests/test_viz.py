@@ -19,7 +19,7 @@ from drake_grasp.hand import HandPosture
 from drake_grasp.objects import load_environment, load_object
 from drake_grasp.scene import GraspScene
 from drake_grasp.viz import (GraspViewer, sample_axes_through, sample_central_axes,
-                             write_scene_html)
+                             start_meshcat, write_scene_html)
 
 # §3.2.1: the 4-finger grasp of Fig. 2 (not FC at mu = 0.3, FC at mu = 0.5)
 FIG2_C = np.array([(2, 0, 0), (0, 1.5, 0), (0, 0, 2), (1.2, -2, 0)], float)
@@ -302,3 +302,8 @@ def test_recorder_thins_long_searches_but_keeps_improvements(viewer, scene):
     assert {5, 17, 33, 39} <= set(frames)
     rec.finish()
     assert max(_tracks(viewer.static_html())[("/drake_grasp/tried", ".visible")]) == len(frames) - 1
+
+
+def test_start_meshcat_serves_on_localhost():
+    meshcat = start_meshcat(0)
+    assert meshcat.web_url() == f"http://localhost:{meshcat.port()}" and meshcat.port() > 0
