@@ -2,7 +2,7 @@
 
 Usage::
 
-    python docs/make_screenshot.py                      # plan on the mug (seed 1) and shoot
+    python docs/make_screenshot.py                      # plan on the horse (seed 1) and shoot
     python docs/make_screenshot.py --object cube --iterations 10 --seed 3
     python docs/make_screenshot.py --hand-set           # no planning: a grasp set by hand
 
@@ -60,7 +60,7 @@ def planned(args) -> GraspViewer:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--object", default="mug")
+    p.add_argument("--object", default="horse")
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--hand-set", action="store_true", help="a grasp set by hand, no planning")

@@ -46,6 +46,7 @@ NORMAL_RGBA = Rgba(0.1, 0.2, 0.9, 1.0)
 CONE_RGBA = Rgba(1.0, 0.55, 0.0, 0.45)
 AXIS_RGBA = Rgba(0.0, 0.6, 0.2, 1.0)
 TRIED_RGBA = Rgba(0.3, 0.6, 1.0, 0.3)
+HAND_REACH = 0.05  # [m] about the Barrett hand's half-span, for framing the camera
 
 
 def start_meshcat(port: int | None = None) -> Meshcat:
@@ -248,8 +249,8 @@ class GraspViewer:
         d = np.cos(np.radians(35)) * side + np.sin(np.radians(35)) * ahead
         d = np.cos(np.radians(25)) * d / np.linalg.norm(d) + np.sin(np.radians(25)) * up
         target = 0.5 * (np.asarray(target, float) + 0.5 * X[:3, 3])
-        self.look_at(target, 2.6 * max(self.scale, np.linalg.norm(X[:3, 3] - target) + 0.05),
-                     direction=d)
+        reach = max(self.scale, np.linalg.norm(X[:3, 3] - target)) + HAND_REACH
+        self.look_at(target, 2.4 * reach, direction=d)
 
     def show_environment(self, environment, *, rgba: Rgba = ENVIRONMENT_RGBA) -> None:
         """Draws obstacles (GraspObjects whose meshes are already in frame O)."""

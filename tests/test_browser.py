@@ -7,6 +7,7 @@ scene must change a good part of the canvas, with many colours and the red/orang
 markers and cones, which a blank page, an error page or an empty scene do not have.
 """
 
+import json
 import os
 from types import SimpleNamespace
 
@@ -103,3 +104,31 @@ def test_scene_html_renders_offline_in_chromium(chromium, cylinder, empty_png, t
     assert 0.03 < ours["changed"] < 0.8, ours  # object + hand cover part of the canvas, not all
     assert ours["colours"] > 50, ours  # shaded surfaces, not a flat error page
     assert ours["warm"] > 5e-4, ours  # the contacts and cones are visible
+
+
+def test_cli_scene_html_has_object_hand_contacts_and_renders(chromium, tmp_path, capsys):
+    from drake_grasp import plan as plan_module
+
+    out = tmp_path / "out"
+    code = plan_module.main(["--object", "cube", "--iterations", "1", "--seed", "1",
+                             "--meshcat", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    result = json.loads((out / "result.json").read_text())
+    html = (out / "scene.html").read_text()
+    objs = mh.objects(html)
+    assert "/drake_grasp/object" in objs
+    assert any(p.startswith("/drake_grasp/best/palm/") for p in objs)  # the hand
+    assert result["best"] is not None, "no FC grasp in 1 iteration: pick another seed"
+    n = len(result["best"]["contacts"])
+    assert {f"/drake_grasp/contacts/points/{i}" for i in range(n)} <= set(objs)
+    # the contact markers sit at the result's contacts (result.json is in the file's frame F)
+    p_FO = np.array(result["center_of_mass"])
+    X = mh.transforms(html)
+    for i, c in enumerate(result["best"]["contacts"]):
+        np.testing.assert_allclose(X[f"/drake_grasp/contacts/points/{i}"][:3, 3],
+                                   np.array(c["point"]) - p_FO, atol=1e-9)
+    assert any(c["type"] == "set_animation" for c in mh.commands(html))  # the replay
+    png = screenshot_html(out / "scene.html", tmp_path / "cli.png", size=SIZE, chromium=chromium)
+    img = _canvas(png)
+    mx, mn = img.max(axis=-1), img.min(axis=-1)
+    assert ((mx - mn > 0.35) & (img[..., 0] == mx)).mean() > 5e-4  # contacts and cones show
