@@ -54,8 +54,8 @@
       <inertia ixx="6.1704e-04" iyy="6.1704e-04" izz="5.9407e-04" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual name="palm_visual">
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.0445" length="0.08"/></geometry>
+      <origin xyz="0 0 -0.042" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.0445" length="0.076"/></geometry>
       <material name="dark"/>
     </visual>
     <visual name="palm_plate_visual">

@@ -94,9 +94,14 @@ def _palm() -> str:
     com = (0.0, 0.0, -PALM_DEPTH / 2)
     out = '  <link name="palm">\n'
     out += _inertial(MASS["palm"], com, ixy, ixy, izz)
-    out += _geom("visual", "palm_visual", com, (0, 0, 0), _cyl(PALM_RADIUS, PALM_DEPTH), "dark")
-    out += _geom("visual", "palm_plate_visual", (0, 0, -0.002), (0, 0, 0),
-                 _cyl(PALM_RADIUS + 0.001, 0.004), "grey")
+    # The dark body stops where the grey face plate begins, so no two visual faces are
+    # coplanar (coplanar faces flicker in Meshcat).
+    plate = 0.004
+    body_com = (0.0, 0.0, -(PALM_DEPTH + plate) / 2)
+    out += _geom("visual", "palm_visual", body_com, (0, 0, 0),
+                 _cyl(PALM_RADIUS, PALM_DEPTH - plate), "dark")
+    out += _geom("visual", "palm_plate_visual", (0, 0, -plate / 2), (0, 0, 0),
+                 _cyl(PALM_RADIUS + 0.001, plate), "grey")
     out += _geom("collision", "palm_collision", com, (0, 0, 0), _cyl(PALM_RADIUS, PALM_DEPTH))
     out += "  </link>\n"
     return out
