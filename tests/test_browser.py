@@ -1,14 +1,14 @@
 """Real-browser test: headless Chromium opens scene.html from disk, offline, and renders it.
 
-Needs Debian's ``chromium`` (``apt-get install chromium``; ``.ci/run`` installs it). Under
-CI=true a missing browser fails the test; elsewhere it is skipped with that instruction.
+Needs Debian's ``chromium`` (``apt-get install chromium``; ``.ci/run`` installs it). A missing
+browser fails the test with that instruction: it is never skipped, so a green run means the
+page really rendered.
 The screenshot is compared with one of an empty Meshcat page rendered the same way: the
 scene must change a good part of the canvas, with many colours and the red/orange contact
 markers and cones, which a blank page, an error page or an empty scene do not have.
 """
 
 import json
-import os
 from types import SimpleNamespace
 
 import matplotlib.image as mpimg
@@ -32,9 +32,7 @@ def chromium():
     exe = find_chromium()
     if exe is None:
         message = "chromium not found: `apt-get install chromium` (or set $CHROMIUM) to run the browser test"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(message)
-        pytest.skip(message)
+        pytest.fail(message)
     return exe
 
 
