@@ -1,0 +1,896 @@
+"""Barrett grasp simulation (paper §5.1.2, Algorithm 2): approach, close, contacts, back off.
+
+For one starting posture x_sp (eq. 17-21, :mod:`drake_grasp.posture`) :meth:`GraspSimulator.run`
+
+1. places the open hand (spread θ3, proximal angles 0, distal angles coupled, eq. 23) with
+   its palm origin on the sphere of radius ρh, z_h pointing at o_s;
+2. **approaches**: translates the hand along z_h until its first contact (gap ≤
+   ``approach_tolerance``) with the object *or the environment* (GraspIt! stops at any
+   contact), or reports the hand passed the object without touching (``missed``);
+3. **closes the fingers** as the Barrett hand does (below);
+4. reads the **contacts**: every hand link/object piece pair closer than ``contact_tolerance``
+   gives the point ``p_OC`` on the object and the inward normal ``n_OC``; a grasp in which any
+   hand body is that close to the environment is **rejected** (§5.2.2), not evaluated;
+5. **evaluates** grasps with n ≥ 3 contacts with the paper's FC test (Algorithm 1,
+   :func:`drake_grasp.closure.force_closure`), torques about the centre of mass O divided by
+   the object's radius r;
+6. **backs off**: opens the fingers, moves the palm by ``d_back`` along −z_h, closes again,
+   evaluates, and so on while the fingers still reach the object; returns the best grasp.
+
+**Conservative advancement, no fixed steps.** Both motions advance by a step that provably
+cannot make any hand body pass through anything. The approach is a pure translation, so a
+translation by the smallest signed distance d over every hand geometry is safe; a first jump
+to where the bounding spheres of a hand geometry and an object piece first meet skips the
+empty travel in one step (the same spheres give the travel after which the hand has passed
+the object: "missed"). While closing, a point of the proximal link moves along an arc of
+length ≤ ρ·dθ, ρ its distance from the proximal axis; a point of the distal link, which turns
+with the proximal link and by a further dθ/3 about its own axis (eq. 23), moves ≤ (ρ_pd +
+ρ_d/3)·dθ. So a turn dθ = d/L, L that link's bound, is safe; each finger uses its own links'
+distances. Each step aims at a gap of half the tolerance (``d − tol/2``), so steps converge
+geometrically into [0, tol] and never land on the exact touching configuration (where the
+normal is undefined). One SceneGraph query (``ComputeSignedDistancePairwiseClosestPoints``
+with ``query_distance``) per step gives every hand geometry's distance at once; a geometry
+with no pair in range is at least ``query_distance`` away.
+
+**Closing (§5.1, the breakaway clutch).** All three fingers close together and act
+independently. A moving finger turns its proximal joint with the coupled distal (θ2 =
+θ1/3 + π/4). It stops entirely when its distal link touches; when its proximal link touches
+(and the distal does not), the clutch breaks away: the proximal joint stays, the distal joint
+alone keeps closing until it touches or reaches :data:`~drake_grasp.hand.DISTAL_UPPER_LIMIT`;
+a finger that touches nothing ends at θ1 = 0.8π (eq. 22), landing exactly on the limit. Fingers
+stop at the environment too (and the grasp is then rejected). Finger–finger collisions are not
+checked (the scene filters hand–hand pairs), as in the paper's description.
+
+**Contacts.** One contact per (link, object piece) pair in range; contacts of one link closer
+than ``merge_distance`` to each other (overlapping convex pieces of a non-convex object) are
+merged, keeping the closest pair. The normal at a witness point interior to one face (or to
+coplanar faces) of the piece is that face's normal; at an edge or vertex of the piece it is
+SceneGraph's witness direction. **Order** (deterministic): by link in
+``BarrettHand.link_names`` (palm, finger1 knuckle/proximal/distal, finger2 ..., finger3 ...),
+then by the point's x, y, z. The first contact is the FC test's reduction point c_1.
+
+**Where the paper is loose.** Algorithm 2 loops "while n > 2" (stop at the first grasp with
+fewer than three contacts), §5.1.2 says the back-off "continues until the fingers reach the
+object". We default to the latter, read as *continue while a finger link (proximal or distal)
+touches the object* (``loop="fingers_reach"``); ``loop="paper"`` gives Algorithm 2's "while
+n > 2". Both stop after ``max_backoffs`` back-offs or when the palm is back at its start.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, Sphere
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_grasp.closure import SOLVERS, force_closure
+from drake_grasp.contacts import primitive_wrenches
+from drake_grasp.errors import InputError
+from drake_grasp.hand import (DISTAL_JOINTS, DISTAL_OFFSET, DISTAL_RATIO, DISTAL_UPPER_LIMIT,
+                              PROXIMAL_JOINTS, PROXIMAL_LIMIT, HandPosture)
+from drake_grasp.metrics import r_ball as r_ball_metric
+from drake_grasp.posture import approach_radius, palm_pose
+
+__all__ = ["SimulationConfig", "Contact", "SimulatedGrasp", "SimulationOutcome", "Approach",
+           "ClosedHand", "GraspSimulator", "OBJECTIVES", "LOOPS"]
+
+log = logging.getLogger("drake_grasp")
+
+OBJECTIVES = ("q_lp", "r_ball")
+LOOPS = ("fingers_reach", "paper")
+
+# Finger stop reasons, reported per finger in SimulatedGrasp.finger_stops.
+DISTAL_CONTACT = "distal_contact"  # the distal link touched while closing coupled
+BREAKAWAY_CONTACT = "breakaway_contact"  # proximal blocked, then the distal touched
+BREAKAWAY_LIMIT = "breakaway_limit"  # proximal blocked, the distal reached its limit
+PROXIMAL_LIMIT_STOP = "limit"  # touched nothing: θ1 = 0.8π (and θ2 at its limit)
+STEP_LIMIT = "step_limit"  # ran out of ``max_close_steps`` (should not happen)
+
+_MOVING, _BREAKAWAY, _STOPPED = 0, 1, 2
+_COPLANAR = math.cos(math.radians(1.0))  # faces closer than 1° are one face
+_ON_FACE = 1e-6  # [m] a witness point this close to a face plane lies on it
+#: [m] A reading below -_PENETRATION after a step means the step overshot: FCL's GJK (libccd)
+#: can overestimate a Box-Convex distance by millimetres (e.g. reported 3.9 mm, exact 1.0 mm on
+#: the polyhedron; cf. flexible-collision-library/fcl#508), which breaks the Lipschitz
+#: argument. The joint is then bisected between the last clear value and the penetrating one.
+_PENETRATION = 1e-6
+#: [m] contacts on a piece are projected onto mesh faces at most this far away.
+PROJECTION_RADIUS = 0.005
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Parameters of Algorithm 2; the paper's values (μ, m, d_back) live here only.
+
+    Attributes:
+        mu: Coulomb friction coefficient (paper §6.2: 1.0).
+        edges: friction-cone edges m (paper: 8).
+        d_back: back-off distance along −z_h [m] (paper §6.2: 5 mm).
+        approach_tolerance: a link touches when its gap is ≤ this [m]; the approach and the
+            fingers stop in [0, tol] (0.5 mm).
+        objective: "q_lp" (the best grasp has the least Q_LP) or "r_ball" (the greatest
+            r_ball; computed for every FC grasp, which costs ~2 ms each at m = 8).
+        contact_tolerance: hand–object pairs closer than this are contacts, hand–environment
+            pairs closer than this reject the grasp [m] (1 mm; ≥ approach_tolerance).
+        merge_distance: contacts of one link closer than this are merged [m] (2 mm).
+        max_backoffs: at most this many back-offs after the first closing (60: the fingers
+            reach ~0.15 m ahead of the palm, 30 back-offs of 5 mm).
+        query_distance: max_distance of the per-step SceneGraph queries [m] (20 mm): larger
+            means fewer but costlier steps.
+        max_query_distance: while closing, the range doubles after a step in which no moving
+            link was within range, up to this [m] (80 mm), and drops back to
+            ``query_distance`` as soon as one is.
+        max_approach_steps, max_close_steps: safety caps on conservative-advancement steps.
+        loop: "fingers_reach" (default) or "paper" (Algorithm 2's "while n > 2"); see the
+            module docstring.
+        solver: the FC LP's solver, "clarabel" (interior point, as the paper) or "clp".
+        rho_h: radius ρh of the approach sphere [m]; None for
+            :func:`drake_grasp.posture.approach_radius` of the object's radius.
+        project_contacts: for a non-convex object (simulated with its convex pieces, which
+            stand off the true surface by up to a few mm), move each contact to the nearest
+            point of the true mesh within ``PROJECTION_RADIUS`` and take the mesh's normal
+            there (True); False keeps the point and normal on the piece.
+    """
+
+    mu: float = 1.0
+    edges: int = 8
+    d_back: float = 0.005
+    approach_tolerance: float = 5e-4
+    objective: str = "q_lp"
+    contact_tolerance: float = 1e-3
+    merge_distance: float = 2e-3
+    max_backoffs: int = 60
+    query_distance: float = 0.02
+    max_query_distance: float = 0.08
+    max_approach_steps: int = 400
+    max_close_steps: int = 400
+    loop: str = "fingers_reach"
+    solver: str = "clarabel"
+    rho_h: float | None = None
+    project_contacts: bool = True
+
+    def validate(self) -> None:
+        """Raises InputError (one line) for a bad field."""
+        def positive(name, value):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value <= 0:
+                raise InputError(f"SimulationConfig.{name}={value!r} must be a finite number > 0")
+        for name in ("mu", "d_back", "approach_tolerance", "contact_tolerance", "merge_distance",
+                     "query_distance"):
+            positive(name, getattr(self, name))
+        for name, low in (("edges", 3), ("max_backoffs", 0), ("max_approach_steps", 1),
+                          ("max_close_steps", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise InputError(f"SimulationConfig.{name}={value!r} must be an integer ≥ {low}")
+        if self.contact_tolerance < self.approach_tolerance:
+            raise InputError(f"SimulationConfig.contact_tolerance={self.contact_tolerance!r} must be ≥ "
+                             f"approach_tolerance={self.approach_tolerance!r} [m]")
+        if self.query_distance < self.contact_tolerance:
+            raise InputError(f"SimulationConfig.query_distance={self.query_distance!r} must be ≥ "
+                             f"contact_tolerance={self.contact_tolerance!r} [m]")
+        if self.objective not in OBJECTIVES:
+            raise InputError(f"SimulationConfig.objective={self.objective!r} must be one of {OBJECTIVES}")
+        if self.loop not in LOOPS:
+            raise InputError(f"SimulationConfig.loop={self.loop!r} must be one of {LOOPS}")
+        if self.solver not in SOLVERS:
+            raise InputError(f"SimulationConfig.solver={self.solver!r} must be one of {sorted(SOLVERS)}")
+        if self.rho_h is not None:
+            positive("rho_h", self.rho_h)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One hand–object contact.
+
+    Attributes:
+        p_OC: (3,) contact point on the object's surface, in O [m].
+        n_OC: (3,) inward unit normal of the object's surface at C, in O.
+        link: the hand link ("palm", "finger2_distal", ...).
+        distance: the pair's signed distance [m] (gap ≥ 0, penetration < 0).
+    """
+
+    p_OC: np.ndarray
+    n_OC: np.ndarray
+    link: str
+    distance: float = 0.0
+
+
+@dataclass
+class SimulatedGrasp:
+    """A closed hand and its evaluation.
+
+    Attributes:
+        X_OH: (4, 4) palm pose in O [m].
+        posture: the joint angles (distal explicit: it differs from eq. 23 after a breakaway).
+        contacts: the contacts, in the documented order (the first is the reduction point).
+        q_lp: Q_LP of Algorithm 1 (+inf if not FC or fewer than 3 contacts).
+        force_closure: whether the FC test passed.
+        r_ball: r_ball of the primitive wrenches about O / r (only with objective "r_ball"
+            and FC; else None).
+        finger_stops: why each finger stopped (``"distal_contact"``, ``"breakaway_contact"``,
+            ``"breakaway_limit"``, ``"limit"``), empty for :meth:`GraspSimulator.evaluate_posture`.
+        environment_contact: a hand body is within ``contact_tolerance`` of the environment.
+    """
+
+    X_OH: np.ndarray
+    posture: HandPosture
+    contacts: tuple[Contact, ...]
+    q_lp: float
+    force_closure: bool
+    r_ball: float | None
+    finger_stops: tuple[str, ...] = ()
+    environment_contact: bool = False
+
+
+@dataclass
+class SimulationOutcome:
+    """Algorithm 2 for one starting posture.
+
+    Attributes:
+        best: the best grasp of the back-off loop by the objective among FC grasps; if none is
+            FC, the first evaluated (n ≥ 3, not rejected) grasp; None if none was evaluated.
+        tested: grasps evaluated by the FC test (n ≥ 3 contacts, no environment contact).
+        fc: of those, the force-closure ones.
+        collided: some closed hand touched the environment (those grasps were rejected).
+        missed: the approach passed the object without touching anything.
+        closings: closings simulated (tested, rejected and those with < 3 contacts).
+    """
+
+    best: SimulatedGrasp | None
+    tested: int
+    fc: int
+    collided: bool
+    missed: bool = False
+    closings: int = 0
+
+
+@dataclass(frozen=True)
+class Approach:
+    """Result of :meth:`GraspSimulator.approach`.
+
+    Attributes:
+        X_OH: (4, 4) palm pose at the stop (the start pose if missed) [m].
+        travel: distance moved along z_h [m].
+        missed: the hand passed the object without touching (X_OH is then meaningless).
+        gap: the smallest hand–object/environment distance at the stop [m].
+        steps: distance queries used.
+    """
+
+    X_OH: np.ndarray
+    travel: float
+    missed: bool
+    gap: float
+    steps: int
+
+
+@dataclass(frozen=True)
+class ClosedHand:
+    """Result of :meth:`GraspSimulator.close`.
+
+    Attributes:
+        proximal, distal: (3,) final joint angles [rad].
+        finger_stops: why each finger stopped.
+        contacts: hand–object contacts at the final configuration (documented order).
+        environment_contact: a hand body within ``contact_tolerance`` of the environment.
+        steps: distance queries used.
+    """
+
+    proximal: np.ndarray
+    distal: np.ndarray
+    finger_stops: tuple[str, str, str]
+    contacts: tuple[Contact, ...]
+    environment_contact: bool
+    steps: int
+
+
+def _shape_radius(shape) -> float:
+    """Radius of a ball about a centred primitive's frame origin that contains it [m]."""
+    if isinstance(shape, Box):
+        return 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
+    if isinstance(shape, Cylinder):
+        return math.hypot(shape.radius(), 0.5 * shape.length())
+    if isinstance(shape, Capsule):
+        return shape.radius() + 0.5 * shape.length()
+    if isinstance(shape, Sphere):
+        return shape.radius()
+    raise InputError(f"hand collision shape {type(shape).__name__} is not supported; use Box, Cylinder, "
+                     "Capsule or Sphere in the hand URDF")
+
+
+def _shape_corners(shape) -> np.ndarray:
+    """(k, 3) points whose convex hull contains a centred primitive, in its frame [m]."""
+    if isinstance(shape, Box):
+        h = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+    elif isinstance(shape, Cylinder):
+        h = np.array([shape.radius(), shape.radius(), 0.5 * shape.length()])
+    elif isinstance(shape, Capsule):
+        h = np.array([shape.radius(), shape.radius(), 0.5 * shape.length() + shape.radius()])
+    else:
+        h = np.full(3, _shape_radius(shape))
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    return signs * h
+
+
+def _distance_to_axis(points: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    rel = points - origin
+    return np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+
+
+def _piece_spheres(pieces) -> tuple[np.ndarray, np.ndarray]:
+    centres, radii = [], []
+    for piece in pieces:
+        v = np.asarray(piece.vertices, dtype=float)
+        c = 0.5 * (v.min(axis=0) + v.max(axis=0))
+        centres.append(c)
+        radii.append(float(np.linalg.norm(v - c, axis=1).max()))
+    return np.array(centres).reshape(-1, 3), np.array(radii)
+
+
+def _face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (F, 3) and offsets (F,) of a convex piece: n·p ≤ d inside."""
+    hull = piece if getattr(piece, "is_convex", False) else piece.convex_hull
+    normals = np.ascontiguousarray(hull.face_normals, dtype=float)
+    return normals, np.einsum("ij,ij->i", normals, np.asarray(hull.vertices)[hull.faces[:, 0]])
+
+
+class GraspSimulator:
+    """Algorithm 2 on one :class:`~drake_grasp.scene.GraspScene`.
+
+    Two diagram contexts are used, built once: the scene's own, with every hand geometry, for
+    the approach, the palm/knuckle contacts and :meth:`evaluate_posture`; and a private one in
+    which the static links (palm, knuckles) are filtered against everything, for the closing
+    steps (only the proximal and distal links move, so only their distances matter).
+
+    Args:
+        scene: the scene (hand, object, environment); its own context's configuration is
+            overwritten.
+        config: the parameters (validated here).
+
+    Attributes:
+        scene, config: as given.
+        rho_h: radius ρh of the approach sphere [m].
+        radius: the object's radius r [m] (torque normalization).
+        link_names: the hand's link names, in contact order.
+        lipschitz: the closing bounds [m/rad]: "proximal" (proximal link, per rad of θ1),
+            "distal_coupled" (distal link, per rad of θ1 with the coupled distal; the largest
+            over the distal range, the simulation uses a tighter bound per distal angle),
+            "distal" (distal link, per rad of θ2 alone).
+    """
+
+    _CELLS = 64  # cells of the tabulated distal bound over the distal range
+
+    def __init__(self, scene, config: SimulationConfig | None = None):
+        config = SimulationConfig() if config is None else config
+        if not isinstance(config, SimulationConfig):
+            raise InputError(f"config must be a SimulationConfig, got {type(config).__name__}")
+        config.validate()
+        self.scene, self.config = scene, config
+        obj = scene.obj
+        self.radius = float(obj.radius)
+        self.rho_h = float(config.rho_h) if config.rho_h is not None else approach_radius(self.radius)
+        if self.rho_h <= self.radius:
+            raise InputError(f"SimulationConfig.rho_h={self.rho_h!r} must exceed the object's radius "
+                             f"{self.radius:.4g} m")
+        hand, plant, scene_graph = scene.hand, scene.plant, scene.scene_graph
+        self.hand = hand
+        self.link_names = tuple(hand.link_names)
+        self._query_all = scene.query_object()
+        inspector = self._query_all.inspector()
+
+        # Hand geometries, numbered in link order.
+        geoms, geom_link = [], []
+        for k, name in enumerate(self.link_names):
+            for gid in scene.link_geometry_ids[name]:
+                geoms.append(gid)
+                geom_link.append(k)
+        self._geoms, self._geom_link = geoms, np.array(geom_link)
+        self._hand_index = {gid: i for i, gid in enumerate(geoms)}
+        self._piece_index = {gid: k for k, gid in enumerate(scene.object_geometry_ids)}
+        self._env_ids = frozenset(scene.environment_geometry_ids)
+        self._geom_radius = np.array([_shape_radius(inspector.GetShape(g)) for g in geoms])
+        moving_link = np.array([("_proximal" in n or "_distal" in n) for n in self.link_names])
+        self._finger_link_mask = moving_link
+        self._static = ~moving_link[self._geom_link]  # per geometry: palm or knuckle
+        self._finger_geoms = []
+        for f in hand.finger_names:
+            prox = [i for i, k in enumerate(geom_link) if self.link_names[k] == f"{f}_proximal"]
+            dist = [i for i, k in enumerate(geom_link) if self.link_names[k] == f"{f}_distal"]
+            if len(prox) != 1 or len(dist) != 1:
+                raise InputError(f"{f}: the simulator needs one collision geometry on each of the proximal "
+                                 f"and distal links, found {len(prox)} and {len(dist)}")
+            self._finger_geoms.append((prox[0], dist[0]))
+        self._rho = self._closing_bounds(plant, inspector)
+        self.lipschitz = {"proximal": self._rho["proximal"],
+                          "distal_coupled": float(self._rho["table"].max() + DISTAL_RATIO * self._rho["distal"]),
+                          "distal": self._rho["distal"]}
+
+        # The closing context: static links filtered against everything.
+        self._context_close = scene.diagram.CreateDefaultContext()
+        self._plant_close = plant.GetMyMutableContextFromRoot(self._context_close)
+        sg_close = scene_graph.GetMyMutableContextFromRoot(self._context_close)
+        static_ids = [g for g, st in zip(geoms, self._static) if st]
+        fixed = list(scene.object_geometry_ids) + list(scene.environment_geometry_ids)
+        scene_graph.collision_filter_manager(sg_close).Apply(
+            CollisionFilterDeclaration().ExcludeBetween(GeometrySet(static_ids), GeometrySet(fixed)))
+        self._query_close = scene_graph.get_query_output_port().Eval(sg_close)
+
+        self._piece_c, self._piece_r = _piece_spheres(obj.pieces)
+        env_pieces = [p for env in scene.environment for p in env.pieces]
+        self._env_c, self._env_r = _piece_spheres(env_pieces) if env_pieces else (np.zeros((0, 3)), np.zeros(0))
+        self._planes = [_face_planes(p) for p in obj.pieces]
+        self._project = bool(config.project_contacts and not getattr(obj, "is_convex", False))
+        if self._project:
+            mesh = obj.mesh
+            self._tris = np.asarray(mesh.triangles, dtype=float)
+            self._tri_n = np.asarray(mesh.face_normals, dtype=float)
+            self._tri_off = np.einsum("ij,ij->i", self._tri_n, self._tris[:, 0])
+            self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
+            self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
+
+        slots = hand.position_slots
+        self._i_xyz, self._i_prox, self._i_dist = slots["xyz"], slots["proximal"], slots["distal"]
+        self._q = np.zeros(hand.num_positions)
+        self._n_geoms = len(geoms)
+        self._d = [math.inf] * len(geoms)  # per geometry: distance to object ∪ environment [m]
+        self._d_env = [math.inf] * len(geoms)  # per geometry: distance to the environment [m]
+        log.debug("GraspSimulator on %r: rho_h %.4f m, Lipschitz bounds %s", obj.name, self.rho_h,
+                  {k: round(v, 4) for k, v in self.lipschitz.items()})
+
+    def _closing_bounds(self, plant, inspector) -> dict:
+        """Distances of the finger links' corners from the joint axes (see the module docstring).
+
+        Returns:
+            {"proximal": ρ_p [m], the proximal link's largest distance from its axis;
+            "distal": ρ_d [m], the distal link's from its axis; "table": (CELLS,) [m], for the
+            distal angle in cell i of [π/4, DISTAL_UPPER_LIMIT], an upper bound on the distal
+            link's distance from the proximal axis at any distal angle from that cell on.}
+        """
+        hand = self.hand
+        lo, hi, cells = DISTAL_OFFSET, DISTAL_UPPER_LIMIT, self._CELLS
+        edges = np.linspace(lo, hi, cells + 1)
+        rho_p, rho_d, table = 0.0, 0.0, np.zeros(cells)
+        for f, jp, jd in zip(hand.finger_names, PROXIMAL_JOINTS, DISTAL_JOINTS):
+            joint_p = plant.GetJointByName(jp, hand.model_instance)
+            joint_d = plant.GetJointByName(jd, hand.model_instance)
+            X_PM = joint_p.frame_on_child().GetFixedPoseInBodyFrame()  # proximal axis, proximal body P
+            a_P = X_PM.rotation().multiply(joint_p.revolute_axis())
+            X_PF = joint_d.frame_on_parent().GetFixedPoseInBodyFrame()  # distal axis, in P
+            X_DM = joint_d.frame_on_child().GetFixedPoseInBodyFrame()  # distal axis, distal body D
+            a_D = X_DM.rotation().multiply(joint_d.revolute_axis())
+            a_F = joint_d.revolute_axis()
+            for gid in plant.GetCollisionGeometriesForBody(hand.body(f"{f}_proximal")):
+                pts = inspector.GetPoseInFrame(gid).multiply(_shape_corners(inspector.GetShape(gid)).T).T
+                rho_p = max(rho_p, float(_distance_to_axis(pts, X_PM.translation(), a_P).max()))
+            corners = []
+            for gid in plant.GetCollisionGeometriesForBody(hand.body(f"{f}_distal")):
+                pts = inspector.GetPoseInFrame(gid).multiply(_shape_corners(inspector.GetShape(gid)).T).T
+                rho_d = max(rho_d, float(_distance_to_axis(pts, X_DM.translation(), a_D).max()))
+                corners.append(pts)
+            corners = np.vstack(corners)
+            at = np.empty(cells + 1)
+            for i, phi in enumerate(edges):
+                X_PD = X_PF.multiply(RigidTransform(RotationMatrix(AngleAxis(phi, a_F)))).multiply(X_DM.inverse())
+                at[i] = _distance_to_axis(X_PD.multiply(corners.T).T, X_PM.translation(), a_P).max()
+            table = np.maximum(table, np.maximum(at[:-1], at[1:]))
+        # within a cell a corner moves ≤ ρ_d·width; then the envelope over later cells
+        table += rho_d * (edges[1] - edges[0])
+        table = np.maximum.accumulate(table[::-1])[::-1]
+        return {"proximal": rho_p, "distal": rho_d, "table": table, "table_list": table.tolist(),
+                "lo": lo, "width": (hi - lo) / cells}
+
+    def _coupled_bound(self, phi: float) -> float:
+        """L [m/rad] of the distal link for the coupled motion from distal angle ``phi`` on."""
+        rho = self._rho
+        i = min(max(int((phi - rho["lo"]) / rho["width"]), 0), self._CELLS - 1)
+        return rho["table"][i] + DISTAL_RATIO * rho["distal"]
+
+    # ------------------------------------------------------------------ queries
+    def _measure(self, query, max_distance: float):
+        """One query: per hand geometry, the smallest distance to object ∪ environment (max_distance
+        when out of range) into the list ``self._d``, to the environment into ``self._d_env``.
+
+        Returns:
+            The query's pairs.
+        """
+        self._d = d = [max_distance] * self._n_geoms
+        self._d_env = d_env = [math.inf] * self._n_geoms
+        hand_index, env = self._hand_index, self._env_ids
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance)
+        for pair in pairs:
+            a = pair.id_A
+            h = hand_index.get(a)
+            if h is None:
+                other = a
+                h = hand_index.get(pair.id_B)
+                if h is None:
+                    continue
+            elif env:
+                other = pair.id_B
+            dist = pair.distance
+            if dist < d[h]:
+                d[h] = dist
+            if env and dist < d_env[h] and other in env:
+                d_env[h] = dist
+        return pairs
+
+    def _collect(self, pairs, found: list, static_only: bool) -> None:
+        """Appends (link index, distance, p_OC, n_OC) of the hand–object pairs within
+        ``contact_tolerance``; only palm/knuckle pairs if ``static_only``."""
+        tol = self.config.contact_tolerance
+        hand_index, piece_index, static = self._hand_index, self._piece_index, self._static
+        for pair in pairs:
+            dist = pair.distance
+            if dist > tol:
+                continue
+            a, b = pair.id_A, pair.id_B
+            piece = piece_index.get(a)
+            if piece is not None:
+                h = hand_index.get(b)
+                if h is None:
+                    continue
+                p_OC, n_w = pair.p_ACa, pair.nhat_BA_W  # from the hand into the object
+            else:
+                piece, h = piece_index.get(b), hand_index.get(a)
+                if piece is None or h is None:
+                    continue
+                p_OC, n_w = pair.p_BCb, -pair.nhat_BA_W
+            if static_only and not static[h]:
+                continue
+            if self._project:
+                p, n = self._on_mesh(np.array(p_OC))
+                if p is not None:
+                    found.append((int(self._geom_link[h]), dist, p, n))
+                    continue
+            found.append((int(self._geom_link[h]), dist, np.array(p_OC), self._normal(piece, p_OC, n_w, dist)))
+
+    def _contacts(self, found: list) -> tuple[Contact, ...]:
+        """Merges near-duplicates per link (keeping the closest) and sorts (module docstring)."""
+        if not found:
+            return ()
+        found.sort(key=lambda c: (c[0], c[1]))
+        merged, merge2 = [], self.config.merge_distance ** 2
+        for c in found:
+            if not any(m[0] == c[0] and float(np.sum((m[2] - c[2]) ** 2)) < merge2 for m in merged):
+                merged.append(c)
+        merged.sort(key=lambda c: (c[0], c[2][0], c[2][1], c[2][2]))
+        names = self.link_names
+        return tuple(Contact(p, n, names[k], float(dist)) for k, dist, p, n in merged)
+
+    def _on_mesh(self, p: np.ndarray):
+        """Nearest point of the true mesh to p within PROJECTION_RADIUS and its inward normal
+        (mean of the faces sharing it), or (None, None)."""
+        near = np.abs(self._tri_n @ p - self._tri_off) <= PROJECTION_RADIUS  # the face's plane
+        cand = np.flatnonzero(near)
+        box = np.all((self._tri_lo[cand] <= p) & (p <= self._tri_hi[cand]), axis=1)  # its box
+        cand = cand[box]
+        if cand.size == 0:
+            return None, None
+        q = _closest_on_triangles(self._tris[cand], p)
+        d = np.linalg.norm(q - p, axis=1)
+        best = float(d.min())
+        if best > PROJECTION_RADIUS:
+            return None, None
+        share = cand[d <= best + 1e-9]
+        n = -self._tri_n[share].sum(axis=0)
+        return q[int(np.argmin(d))], n / np.linalg.norm(n)
+
+    def _normal(self, piece: int, p_OC: np.ndarray, n_witness: np.ndarray, dist: float) -> np.ndarray:
+        """Inward unit normal at the witness point p_OC of piece ``piece``."""
+        normals, offsets = self._planes[piece]
+        s = normals @ p_OC - offsets
+        active = np.flatnonzero(s >= s.max() - _ON_FACE)
+        n_face = normals[active[0]]
+        if active.size == 1 or bool(np.all(normals[active] @ n_face >= _COPLANAR)):
+            return -n_face  # interior of a face (or of coplanar faces)
+        if abs(dist) > 1e-6 and np.all(np.isfinite(n_witness)):
+            n = np.asarray(n_witness, dtype=float)
+            return n / np.linalg.norm(n)
+        n = -normals[active].sum(axis=0)  # edge/vertex at zero distance: mean of its faces
+        return n / np.linalg.norm(n)
+
+    def _set_all(self) -> None:
+        self.scene.set_positions(self._q)
+
+    def _set_close(self) -> None:
+        self.scene.plant.SetPositions(self._plant_close, self.hand.model_instance, self._q)
+
+    # ------------------------------------------------------------------ the motions
+    def _open_positions(self, X_OH: np.ndarray, spread: float) -> None:
+        self.hand.positions(X_OH, HandPosture(spread), out=self._q)
+
+    def approach(self, X_OH, spread: float) -> Approach:
+        """Translates the open hand from ``X_OH`` along its z axis until its first contact.
+
+        Args:
+            X_OH: (4, 4) start pose of the palm in O [m] (collision-free).
+            spread: θ3 [rad].
+
+        Returns:
+            An :class:`Approach`; ``missed`` when the hand passes the object untouched.
+        """
+        cfg = self.config
+        X = np.array(X_OH, dtype=float)
+        o, z = X[:3, 3].copy(), X[:3, 2].copy()
+        self._open_positions(X, spread)
+        self._set_all()
+        query = self._query_all
+        c = np.array([query.GetPoseInWorld(g).translation() for g in self._geoms])
+        # Bounding spheres along c + t z: first meeting with any piece, last parting from the object.
+        enter, exit_obj = _sphere_sweep(c, self._geom_radius, z, self._piece_c, self._piece_r)
+        if not math.isfinite(exit_obj):
+            return Approach(X, 0.0, True, math.inf, 0)
+        if len(self._env_r):
+            enter = min(enter, _sphere_sweep(c, self._geom_radius, z, self._env_c, self._env_r)[0])
+        t, tol, D = max(enter, 0.0), cfg.approach_tolerance, cfg.query_distance
+        half = 0.5 * tol
+        i_xyz, q = self._i_xyz, self._q
+        t_lo, t_hi = t, None
+        for step in range(1, cfg.max_approach_steps + 1):
+            q[i_xyz] = o + t * z
+            self._set_all()
+            self._measure(query, D)
+            gap = min(self._d)
+            if gap < -_PENETRATION:  # overshoot (see _PENETRATION): bisect back
+                t_hi = t
+                t = 0.5 * (t_lo + t_hi)
+                continue
+            if gap <= tol:
+                X[:3, 3] = o + t * z
+                return Approach(X, t, False, gap, step)
+            t_lo = t
+            t = 0.5 * (t_lo + t_hi) if t_hi is not None else t + gap - half
+            if t > exit_obj:
+                return Approach(X, t, True, gap, step)
+        log.debug("approach: no contact within %d steps (travel %.4f m); treated as missed",
+                  cfg.max_approach_steps, t)
+        return Approach(X, t, True, math.inf, cfg.max_approach_steps)
+
+    def close(self, X_OH, spread: float) -> ClosedHand:
+        """Closes the fingers from the open posture at palm pose ``X_OH`` (see the module docstring).
+
+        Args:
+            X_OH: (4, 4) palm pose in O [m]; the open hand there must not penetrate anything.
+            spread: θ3 [rad].
+
+        Returns:
+            A :class:`ClosedHand`. The scene's own context is left with the open hand at X_OH.
+        """
+        cfg = self.config
+        tol = cfg.contact_tolerance
+        self._open_positions(np.asarray(X_OH, dtype=float), spread)
+        # The palm and knuckles do not move: their contacts come from one query of the open hand.
+        self._set_all()
+        found = []
+        self._collect(self._measure(self._query_all, tol), found, static_only=True)
+        env_contact = any(de <= tol for de, st in zip(self._d_env, self._static) if st)
+
+        q, i_prox, i_dist = self._q, self._i_prox, self._i_dist
+        prox, dist = [0.0, 0.0, 0.0], [DISTAL_OFFSET] * 3
+        state, stops = [_MOVING] * 3, [STEP_LIMIT] * 3
+        stop_tol = cfg.approach_tolerance
+        aim = 0.25 * stop_tol  # each step aims at this gap
+        D0, D_max = cfg.query_distance, max(cfg.query_distance, cfg.max_query_distance)
+        D = D0
+        rho = self._rho
+        L_p, L_d, L_d3 = rho["proximal"], rho["distal"], DISTAL_RATIO * rho["distal"]
+        table, lo_phi, width, last = rho["table_list"], rho["lo"], rho["width"], self._CELLS - 1
+        fingers, query = self._finger_geoms, self._query_close
+        steps, pairs = 0, ()
+        lo, hi = [0.0, 0.0, 0.0], [None, None, None]  # bracket of the active joint (see _PENETRATION)
+        for steps in range(1, cfg.max_close_steps + 1):
+            q[i_prox] = prox
+            q[i_dist] = dist
+            self._set_close()
+            pairs = self._measure(query, D)
+            d = self._d
+            ranged = False  # some finger's step was limited by the query range
+            for i in range(3):
+                s = state[i]
+                if s == _STOPPED:
+                    continue
+                gp, gd = fingers[i]
+                dd = d[gd]
+                if s == _MOVING:
+                    dp = d[gp]
+                    if dd < -_PENETRATION or dp < -_PENETRATION:  # overshoot: bisect back
+                        hi[i] = prox[i]
+                        prox[i] = 0.5 * (lo[i] + hi[i])
+                        dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
+                        continue
+                    if dd <= stop_tol:
+                        state[i], stops[i] = _STOPPED, DISTAL_CONTACT
+                        continue
+                    if dp > stop_tol:
+                        if prox[i] >= PROXIMAL_LIMIT:
+                            state[i], stops[i] = _STOPPED, PROXIMAL_LIMIT_STOP
+                            continue
+                        lo[i] = prox[i]
+                        if hi[i] is not None:
+                            prox[i] = 0.5 * (lo[i] + hi[i])
+                        else:
+                            cell = min(int((dist[i] - lo_phi) / width), last)
+                            L_dc = table[cell] + L_d3
+                            if dp >= D and dd >= D:
+                                ranged = True
+                            dtheta = min((dp - aim) / L_p, (dd - aim) / L_dc)
+                            if dtheta >= PROXIMAL_LIMIT - prox[i]:
+                                prox[i], dist[i] = PROXIMAL_LIMIT, DISTAL_UPPER_LIMIT
+                                continue
+                            prox[i] += dtheta
+                        dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
+                        continue
+                    state[i] = _BREAKAWAY  # proximal blocked: the clutch lets the distal go on
+                    lo[i], hi[i] = dist[i], None
+                if dd < -_PENETRATION:
+                    hi[i] = dist[i]
+                    dist[i] = 0.5 * (lo[i] + hi[i])
+                elif dd <= stop_tol:
+                    state[i], stops[i] = _STOPPED, BREAKAWAY_CONTACT
+                elif dist[i] >= DISTAL_UPPER_LIMIT:
+                    state[i], stops[i] = _STOPPED, BREAKAWAY_LIMIT
+                else:
+                    lo[i] = dist[i]
+                    if hi[i] is not None:
+                        dist[i] = 0.5 * (lo[i] + hi[i])
+                        continue
+                    if dd >= D:
+                        ranged = True
+                    dtheta = (dd - aim) / L_d
+                    dist[i] = DISTAL_UPPER_LIMIT if dtheta >= DISTAL_UPPER_LIMIT - dist[i] else dist[i] + dtheta
+            if state[0] == _STOPPED and state[1] == _STOPPED and state[2] == _STOPPED:
+                break
+            D = min(2.0 * D, D_max) if ranged else D0
+        else:
+            log.debug("close: fingers %s still moving after %d steps", state, cfg.max_close_steps)
+        self._collect(pairs, found, static_only=False)
+        env_contact = env_contact or min(self._d_env) <= tol
+        return ClosedHand(np.array(prox), np.array(dist), tuple(stops), self._contacts(found), env_contact,
+                          steps)
+
+    # ------------------------------------------------------------------ evaluation
+    def _evaluate(self, X_OH: np.ndarray, posture: HandPosture, contacts, finger_stops, env_contact
+                  ) -> SimulatedGrasp:
+        cfg = self.config
+        q_lp, fc, rb = math.inf, False, None
+        if len(contacts) >= 3:
+            points = np.array([c.p_OC for c in contacts])
+            normals = np.array([c.n_OC for c in contacts])
+            result = force_closure(points, normals, cfg.mu, cfg.edges, reduction_point=0,
+                                   radius=self.radius, solver=cfg.solver, validate=False)
+            q_lp, fc = result.q_lp, result.force_closure
+            if fc and cfg.objective == "r_ball":
+                w = primitive_wrenches(points, normals, cfg.mu, cfg.edges, center=np.zeros(3),
+                                       radius=self.radius, validate=False)
+                rb = float(r_ball_metric(w))
+        return SimulatedGrasp(np.array(X_OH, dtype=float), posture, tuple(contacts), float(q_lp), bool(fc),
+                              rb, tuple(finger_stops), bool(env_contact))
+
+    def evaluate_posture(self, X_OH, posture: HandPosture) -> SimulatedGrasp:
+        """Contacts and FC test of the hand placed exactly at (X_OH, posture); nothing moves.
+
+        Args:
+            X_OH: (4, 4) or RigidTransform, palm pose in O [m].
+            posture: the joint angles.
+
+        Returns:
+            A :class:`SimulatedGrasp` (evaluated whenever n ≥ 3, also when
+            ``environment_contact``); ``finger_stops`` is empty.
+        """
+        X = X_OH.GetAsMatrix4() if hasattr(X_OH, "GetAsMatrix4") else np.asarray(X_OH, dtype=float)
+        self.scene.set_configuration(X, posture)
+        tol = self.config.contact_tolerance
+        found = []
+        self._collect(self._measure(self._query_all, tol), found, static_only=False)
+        env_contact = min(self._d_env) <= tol
+        return self._evaluate(X, posture, self._contacts(found), (), env_contact)
+
+    def _better(self, grasp: SimulatedGrasp, best: SimulatedGrasp | None) -> bool:
+        if best is None:
+            return True
+        if not grasp.force_closure:
+            return False
+        if not best.force_closure:
+            return True
+        if self.config.objective == "r_ball":
+            return (grasp.r_ball or 0.0) > (best.r_ball or 0.0)
+        return grasp.q_lp < best.q_lp
+
+    def run(self, x_sp) -> SimulationOutcome:
+        """Algorithm 2 for one starting posture x_sp = [θ1 θ2 θ3 θ4 q1 q2 ρs] (eq. 20).
+
+        Returns:
+            A :class:`SimulationOutcome`.
+        """
+        cfg = self.config
+        x = np.asarray(x_sp, dtype=float)
+        X_start = palm_pose(x, self.rho_h)  # validates x_sp
+        spread = float(x[2])
+        if not 0.0 <= spread <= np.pi:
+            raise InputError(f"x_sp[2] (spread θ3) = {spread!r} must be in [0, π] rad (eq. 21)")
+        app = self.approach(X_start, spread)
+        if app.missed:
+            return SimulationOutcome(None, 0, 0, False, missed=True)
+        X = app.X_OH.copy()
+        o, z = X[:3, 3].copy(), X[:3, 2].copy()
+        best, tested, fc, collided, closings = None, 0, 0, False, 0
+        finger_link = self._finger_link_mask
+        for k in range(cfg.max_backoffs + 1):
+            back = k * cfg.d_back
+            if back > app.travel:
+                break  # back at the start of the approach
+            X[:3, 3] = o - back * z
+            closed = self.close(X, spread)
+            closings += 1
+            contacts = closed.contacts
+            if closed.environment_contact:
+                collided = True
+            elif len(contacts) >= 3:
+                posture = HandPosture(spread, closed.proximal, closed.distal)
+                grasp = self._evaluate(X, posture, contacts, closed.finger_stops, False)
+                tested += 1
+                fc += grasp.force_closure
+                if self._better(grasp, best):
+                    best = grasp
+            if cfg.loop == "paper":
+                if len(contacts) < 3:
+                    break
+            elif not any(finger_link[self.link_names.index(c.link)] for c in contacts):
+                break
+        return SimulationOutcome(best, tested, fc, collided, missed=False, closings=closings)
+
+
+def _sphere_sweep(c: np.ndarray, rc: np.ndarray, z: np.ndarray, C: np.ndarray, R: np.ndarray
+                  ) -> tuple[float, float]:
+    """Spheres (c, rc) moving along c + t z (t ≥ 0) against fixed spheres (C, R).
+
+    Returns:
+        (first t at which any pair overlaps, last t at which any pair overlaps); (inf, inf)
+        when no pair ever overlaps for t ≥ 0.
+    """
+    w = c[:, None, :] - C[None, :, :]  # (g, p, 3)
+    b = w @ z
+    s = rc[:, None] + R[None, :]
+    disc = b * b - (np.einsum("gpi,gpi->gp", w, w) - s * s)
+    ok = disc >= 0
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    t_in, t_out = -b - root, -b + root
+    ok &= t_out >= 0
+    if not ok.any():
+        return math.inf, math.inf
+    return float(np.maximum(t_in[ok], 0.0).min()), float(t_out[ok].max())
+
+
+def _closest_on_triangles(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(k, 3) closest points to p on each of the (k, 3, 3) triangles (Ericson, RTCD §5.1.5)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
+    bp, cp = p - b, p - c
+    d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
+    d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = 1.0 / (va + vb + vc)
+        v, w = vb * denom, vc * denom
+        out = a + ab * v[:, None] + ac * w[:, None]  # interior
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+    m = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    out[m] = a[m] + ab[m] * t_ab[m, None]
+    m = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    out[m] = a[m] + ac[m] * t_ac[m, None]
+    m = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
+    out[m] = b[m] + (c[m] - b[m]) * t_bc[m, None]
+    m = (d6 >= 0) & (d5 <= d6)
+    out[m] = c[m]
+    m = (d3 >= 0) & (d4 <= d3)
+    out[m] = b[m]
+    m = (d1 <= 0) & (d2 <= 0)
+    out[m] = a[m]
+    return out

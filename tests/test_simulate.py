@@ -1,0 +1,465 @@
+"""Grasp simulation (Algorithm 2): approach, closing, breakaway, contacts, environment, back-off.
+
+Analytic cases use the shipped cube (50 mm) and sphere (⌀75 mm) and trimesh boxes; every
+claim is checked by an independent computation: the scene's exact per-link distances
+(``GraspScene.link_object_distance``), box geometry, the plant's forward kinematics, and
+``trimesh.proximity`` on the true mesh for the sweep over all shipped objects.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from drake_grasp.closure import force_closure
+from drake_grasp.contacts import primitive_wrenches
+from drake_grasp.errors import InputError
+from drake_grasp.hand import (DISTAL_RATIO, DISTAL_OFFSET, DISTAL_UPPER_LIMIT, PROXIMAL_LIMIT,
+                              HandPosture)
+from drake_grasp.metrics import r_ball
+from drake_grasp.objects import SCENES, load_object, load_scene
+from drake_grasp.posture import palm_pose, posture_bounds
+from drake_grasp.scene import GraspScene
+from drake_grasp.simulate import GraspSimulator, SimulationConfig
+
+CFG = SimulationConfig()
+TOL = CFG.approach_tolerance
+AXES = [(0.0, np.pi / 2), (np.pi, np.pi / 2), (np.pi / 2, np.pi / 2), (3 * np.pi / 2, np.pi / 2),
+        (0.0, 0.0), (0.0, np.pi)]  # (θ1, θ2): o_h on +x, -x, +y, -y, +z, -z
+
+
+def axis_posture(t1, t2, spread=0.0, roll=0.0):
+    """x_sp with o_s = O (ρs = 0): z_h points at the centre along a coordinate axis."""
+    return np.array([t1, t2, spread, roll, 0.0, 0.0, 0.0])
+
+
+def unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def angle_deg(a, b):
+    return math.degrees(math.acos(np.clip(unit(a) @ unit(b), -1.0, 1.0)))
+
+
+@pytest.fixture(scope="module")
+def cube_sim():
+    return GraspSimulator(GraspScene(load_object("cube")), CFG)
+
+
+@pytest.fixture(scope="module")
+def box_sim():
+    box = load_object(trimesh.creation.box((0.1, 0.1, 0.1)), name="box100")
+    return GraspSimulator(GraspScene(box), CFG)
+
+
+@pytest.fixture(scope="module")
+def rod_sim():
+    rod = load_object(trimesh.creation.box((0.02, 0.02, 0.16)), name="rod")
+    return GraspSimulator(GraspScene(rod), CFG)
+
+
+@pytest.fixture(scope="module")
+def sphere_sim():
+    return GraspSimulator(GraspScene(load_object("sphere")), CFG)
+
+
+def approach_and_close(sim, x):
+    app = sim.approach(palm_pose(x, sim.rho_h), x[2])
+    assert not app.missed
+    return app, sim.close(app.X_OH, x[2])
+
+
+def closest_on_mesh(mesh, points):
+    """(closest points, distances, faces) on the true mesh, exhaustively over its triangles
+    (``trimesh.triangles.closest_point``; ``trimesh.proximity`` would need rtree)."""
+    tris = mesh.triangles
+    out_p, out_d, out_f = [], [], []
+    for p in np.atleast_2d(points):
+        q = trimesh.triangles.closest_point(tris, np.broadcast_to(p, (len(tris), 3)))
+        d = np.linalg.norm(q - p, axis=1)
+        f = int(np.argmin(d))
+        out_p.append(q[f]), out_d.append(d[f]), out_f.append(f)
+    return np.array(out_p), np.array(out_d), np.array(out_f)
+
+
+def link_distances(sim, X_OH, closed, spread):
+    """Exact distance of every link at the closed configuration (the scene's own code path)."""
+    scene = sim.scene
+    scene.set_configuration(X_OH, HandPosture(spread, closed.proximal, closed.distal))
+    return {name: scene.link_object_distance(name) for name in scene.hand.link_names}
+
+
+# ------------------------------------------------------------------------------ approach
+
+
+@pytest.mark.parametrize("t1, t2", AXES)
+def test_face_on_approach_stops_at_the_cube_face(cube_sim, t1, t2):
+    x = axis_posture(t1, t2)
+    start = palm_pose(x, cube_sim.rho_h)
+    app = cube_sim.approach(start, 0.0)
+    assert not app.missed
+    axis = unit(start[:3, 3])
+    # the palm surface is the palm frame's x-y plane: its gap to the face at 25 mm
+    gap = app.X_OH[:3, 3] @ axis - 0.025
+    assert 0.0 <= gap <= TOL
+    assert app.gap == pytest.approx(gap, abs=1e-9)
+    assert app.travel == pytest.approx(cube_sim.rho_h - 0.025 - gap, abs=1e-9)
+    np.testing.assert_allclose(app.X_OH[:3, :3], start[:3, :3])  # translation only
+    cube_sim.scene.set_configuration(app.X_OH, HandPosture(0.0))
+    assert 0.0 <= cube_sim.scene.link_object_distance("palm") <= TOL
+
+
+def test_approach_that_passes_beside_the_object_is_missed(cube_sim):
+    X = palm_pose(axis_posture(np.pi / 2, np.pi / 2), cube_sim.rho_h)
+    X[:3, 3] += [0.3, 0.0, 0.0]  # same direction (-y), 0.3 m to the side
+    app = cube_sim.approach(X, 0.0)
+    assert app.missed
+
+
+# ------------------------------------------------------------------------------ closing
+
+
+def test_contacts_on_box_faces_have_the_face_normals(box_sim):
+    x = axis_posture(0.0, np.pi / 2, spread=np.pi / 2)
+    app, closed = approach_and_close(box_sim, x)
+    assert len(closed.contacts) >= 3
+    for c in closed.contacts:
+        p = np.asarray(c.p_OC)
+        k = int(np.argmax(np.abs(p)))
+        assert abs(p[k]) == pytest.approx(0.05, abs=1e-6)  # on the surface
+        inward = np.zeros(3)
+        inward[k] = -np.sign(p[k])
+        others = np.delete(np.abs(p), k)
+        if np.all(others < 0.05 - 1e-3):  # interior of the face
+            assert angle_deg(c.n_OC, inward) < 2.0
+        assert np.linalg.norm(c.n_OC) == pytest.approx(1.0)
+
+
+def test_cube_contacts_lie_on_faces_or_edges_with_normals_in_their_cone(cube_sim):
+    for spread in (0.0, np.pi / 2, np.pi):
+        app, closed = approach_and_close(cube_sim, axis_posture(0.0, np.pi / 2, spread))
+        assert len(closed.contacts) >= 4
+        for c in closed.contacts:
+            p = np.asarray(c.p_OC)
+            on = np.flatnonzero(np.abs(np.abs(p) - 0.025) < 1e-6)  # faces the point lies on
+            assert on.size >= 1 and np.all(np.abs(p) <= 0.025 + 1e-6)
+            inward = [-np.sign(p[k]) * np.eye(3)[k] for k in on]
+            if on.size == 1:
+                assert angle_deg(c.n_OC, inward[0]) < 2.0
+            else:  # an edge or corner: the normal lies in the cone of its faces' normals
+                assert all(c.n_OC @ n >= -1e-9 for n in inward)
+                assert c.n_OC @ sum(inward) > 0
+
+
+def test_palm_contact_on_the_cube_face_is_the_face_centre(cube_sim):
+    app, closed = approach_and_close(cube_sim, axis_posture(0.0, np.pi / 2))
+    palm = [c for c in closed.contacts if c.link == "palm"]
+    assert len(palm) == 1
+    np.testing.assert_allclose(palm[0].p_OC, [0.025, 0.0, 0.0], atol=1e-6)
+    assert angle_deg(palm[0].n_OC, [-1.0, 0.0, 0.0]) < 1e-6
+
+
+def facet_bound_deg(mesh):
+    """Largest angle between a face normal and the radial direction at its vertices [deg]."""
+    v = mesh.vertices[mesh.faces]
+    u = v / np.linalg.norm(v, axis=2, keepdims=True)
+    return float(np.degrees(np.arccos(np.clip(np.einsum("fj,fkj->fk", mesh.face_normals, u), -1, 1))).max())
+
+
+@pytest.fixture(scope="module")
+def fine_sphere_sim():
+    ball = load_object(trimesh.creation.icosphere(subdivisions=5, radius=0.0375), name="ball")
+    return GraspSimulator(GraspScene(ball), CFG)
+
+
+SPHERE_POSTURES = [(t1, t2, spread, roll) for t1, t2 in [(0.0, np.pi / 2), (0.7, 1.1), (2.0, 2.5)]
+                   for spread, roll in [(0.0, 0.0), (np.pi / 2, 0.0), (np.pi, 0.3), (1.0, 1.0)]]
+
+
+@pytest.mark.parametrize("t1, t2, spread, roll", SPHERE_POSTURES)
+def test_sphere_contact_normals_point_at_its_centre(fine_sphere_sim, t1, t2, spread, roll):
+    """Within 2° on a 20480-face icosphere (its facets are ≤ 1.37° off radial)."""
+    assert facet_bound_deg(fine_sphere_sim.scene.obj.mesh) < 1.4
+    app, closed = approach_and_close(fine_sphere_sim, axis_posture(t1, t2, spread, roll))
+    assert len(closed.contacts) >= 3
+    for c in closed.contacts:
+        p = np.asarray(c.p_OC)
+        assert np.linalg.norm(p) == pytest.approx(0.0375, abs=2e-4)
+        assert angle_deg(c.n_OC, -p) < 2.0
+
+
+@pytest.mark.parametrize("t1, t2, spread, roll", SPHERE_POSTURES[::2])
+def test_shipped_sphere_normals_are_its_facet_normals(sphere_sim, t1, t2, spread, roll):
+    """The shipped sphere (5120 faces) has facets up to 2.73° off radial: the normals are the
+    facets' own (or between adjacent facets'), so they point at the centre within that bound."""
+    mesh = sphere_sim.scene.obj.mesh
+    bound = facet_bound_deg(mesh)
+    app, closed = approach_and_close(sphere_sim, axis_posture(t1, t2, spread, roll))
+    for c in closed.contacts:
+        p = np.asarray(c.p_OC)
+        assert angle_deg(c.n_OC, -p) <= bound + 1e-6
+        _, _, face = closest_on_mesh(mesh, p[None])
+        assert angle_deg(c.n_OC, -mesh.face_normals[face[0]]) < 2 * bound
+
+
+def test_a_finger_that_misses_ends_at_its_joint_limits(rod_sim):
+    app, closed = approach_and_close(rod_sim, axis_posture(0.0, np.pi / 2, spread=0.0))
+    missed = [i for i, s in enumerate(closed.finger_stops) if s == "limit"]
+    assert missed, closed.finger_stops
+    dist = link_distances(rod_sim, app.X_OH, closed, 0.0)
+    for i in missed:
+        assert closed.proximal[i] == PROXIMAL_LIMIT
+        assert closed.distal[i] == DISTAL_UPPER_LIMIT
+        for link in ("proximal", "distal"):
+            assert dist[f"finger{i + 1}_{link}"] > TOL  # it touches nothing
+            assert not any(c.link == f"finger{i + 1}_{link}" for c in closed.contacts)
+
+
+def test_breakaway_proximal_blocked_distal_keeps_closing(cube_sim, box_sim):
+    cases = 0
+    for sim in (cube_sim, box_sim):
+        for spread in (0.0, np.pi):
+            app, closed = approach_and_close(sim, axis_posture(0.0, np.pi / 2, spread))
+            dist = link_distances(sim, app.X_OH, closed, spread)
+            for i, stop in enumerate(closed.finger_stops):
+                if not stop.startswith("breakaway"):
+                    continue
+                cases += 1
+                coupled = DISTAL_RATIO * closed.proximal[i] + DISTAL_OFFSET
+                assert closed.distal[i] > coupled + 1e-3  # the distal went on alone
+                assert closed.proximal[i] < PROXIMAL_LIMIT
+                assert -1e-6 <= dist[f"finger{i + 1}_proximal"] <= TOL  # blocked by a touch
+                if stop == "breakaway_contact":
+                    assert -1e-6 <= dist[f"finger{i + 1}_distal"] <= TOL
+                else:
+                    assert closed.distal[i] == DISTAL_UPPER_LIMIT
+                    assert dist[f"finger{i + 1}_distal"] > TOL
+    assert cases >= 6
+
+
+def test_coupled_finger_stops_when_its_distal_link_touches(box_sim):
+    app, closed = approach_and_close(box_sim, axis_posture(0.0, np.pi / 2, spread=np.pi / 2))
+    dist = link_distances(box_sim, app.X_OH, closed, np.pi / 2)
+    touched = [i for i, s in enumerate(closed.finger_stops) if s == "distal_contact"]
+    assert touched
+    for i in touched:
+        assert closed.distal[i] == pytest.approx(DISTAL_RATIO * closed.proximal[i] + DISTAL_OFFSET)
+        assert -1e-6 <= dist[f"finger{i + 1}_distal"] <= TOL
+        assert dist[f"finger{i + 1}_proximal"] > TOL
+
+
+def test_closing_bounds_hold_for_the_plant_kinematics(cube_sim):
+    """|Δp| ≤ L·Δθ for every corner of the finger link boxes (forward kinematics of the plant)."""
+    sim, scene = cube_sim, cube_sim.scene
+    plant, ctx = scene.plant, scene.plant_context
+    inspector = scene.query_object().inspector()
+    rng = np.random.default_rng(4)
+    X = np.eye(4)
+
+    def corners(link):
+        (gid,) = scene.link_geometry_ids[link]
+        shape = inspector.GetShape(gid)
+        h = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        X_BG = inspector.GetPoseInFrame(gid)
+        X_WB = plant.EvalBodyPoseInWorld(ctx, scene.hand.body(link))
+        return X_WB.multiply(X_BG.multiply(local.T)).T
+
+    for _ in range(40):
+        t1 = rng.uniform(0, PROXIMAL_LIMIT - 0.05)
+        dt = rng.uniform(1e-3, 0.05)
+        phi = DISTAL_RATIO * t1 + DISTAL_OFFSET
+        scene.set_configuration(X, HandPosture(0.4, [t1] * 3, [phi] * 3))
+        a = {k: corners(f"finger1_{k}") for k in ("proximal", "distal")}
+        scene.set_configuration(X, HandPosture(0.4, [t1 + dt] * 3, [phi + DISTAL_RATIO * dt] * 3))
+        b = {k: corners(f"finger1_{k}") for k in ("proximal", "distal")}
+        assert np.linalg.norm(b["proximal"] - a["proximal"], axis=1).max() <= sim.lipschitz["proximal"] * dt
+        assert np.linalg.norm(b["distal"] - a["distal"], axis=1).max() <= sim._coupled_bound(phi) * dt
+        assert sim._coupled_bound(phi) <= sim.lipschitz["distal_coupled"] + 1e-12
+        # the distal alone (breakaway)
+        phi2 = min(phi + dt, DISTAL_UPPER_LIMIT)
+        scene.set_configuration(X, HandPosture(0.4, [t1] * 3, [phi2] * 3))
+        c = corners("finger1_distal")
+        assert np.linalg.norm(c - a["distal"], axis=1).max() <= sim.lipschitz["distal"] * (phi2 - phi) + 1e-12
+
+
+# ------------------------------------------------------------------------------ contacts and order
+
+
+def test_contacts_are_ordered_by_link_then_position(cube_sim):
+    app, closed = approach_and_close(cube_sim, axis_posture(0.0, np.pi / 2))
+    names = cube_sim.link_names
+    keys = [(names.index(c.link), *np.round(c.p_OC, 12)) for c in closed.contacts]
+    assert keys == sorted(keys)
+    assert closed.contacts[0].link == "palm"
+
+
+def test_evaluate_posture_reproduces_the_run(cube_sim):
+    out = cube_sim.run(axis_posture(0.3, 1.2, spread=0.8, roll=0.4))
+    assert out.best is not None
+    again = cube_sim.evaluate_posture(out.best.X_OH, out.best.posture)
+    assert [c.link for c in again.contacts] == [c.link for c in out.best.contacts]
+    for a, b in zip(again.contacts, out.best.contacts):
+        np.testing.assert_allclose(a.p_OC, b.p_OC, atol=1e-9)
+        np.testing.assert_allclose(a.n_OC, b.n_OC, atol=1e-9)
+    assert again.q_lp == pytest.approx(out.best.q_lp, rel=1e-6)
+    assert again.force_closure == out.best.force_closure
+
+
+def test_q_lp_is_the_analysis_core_s_with_the_first_contact_as_reduction_point(cube_sim):
+    out = cube_sim.run(axis_posture(0.0, np.pi / 2, spread=np.pi / 2))
+    g = out.best
+    assert g is not None and g.force_closure
+    pts = np.array([c.p_OC for c in g.contacts])
+    nrm = np.array([c.n_OC for c in g.contacts])
+    ref = force_closure(pts, nrm, 1.0, 8, reduction_point=0, radius=load_object("cube").radius)
+    assert g.q_lp == pytest.approx(ref.q_lp, rel=1e-6)
+    assert math.isfinite(g.q_lp) and g.r_ball is None  # r_ball only with the r_ball objective
+
+
+def test_r_ball_objective_reports_r_ball():
+    obj = load_object("cube")
+    sim = GraspSimulator(GraspScene(obj), SimulationConfig(objective="r_ball"))
+    out = sim.run(axis_posture(0.0, np.pi / 2, spread=np.pi / 2))
+    g = out.best
+    assert g is not None and g.force_closure and g.r_ball is not None
+    pts = np.array([c.p_OC for c in g.contacts])
+    nrm = np.array([c.n_OC for c in g.contacts])
+    assert g.r_ball == pytest.approx(r_ball(primitive_wrenches(pts, nrm, 1.0, 8, center=np.zeros(3),
+                                                               radius=obj.radius)), rel=1e-6)
+
+
+# ------------------------------------------------------------------------------ Algorithm 2
+
+
+def test_back_off_loop_moves_the_palm_by_d_back_and_counts(cube_sim):
+    x = axis_posture(0.0, np.pi / 2, spread=np.pi / 2)
+    app = cube_sim.approach(palm_pose(x, cube_sim.rho_h), x[2])
+    out = cube_sim.run(x)
+    assert out.closings >= 2 and 0 < out.fc <= out.tested <= out.closings
+    z = app.X_OH[:3, 2]
+    back = (app.X_OH[:3, 3] - out.best.X_OH[:3, 3]) @ z
+    k = back / CFG.d_back
+    assert k == pytest.approx(round(k), abs=1e-9) and round(k) >= 0
+    np.testing.assert_allclose(out.best.X_OH[:3, :3], app.X_OH[:3, :3])
+    # the best is the least Q_LP of the loop: re-simulate every back-off
+    qs = []
+    for j in range(out.closings):
+        X = app.X_OH.copy()
+        X[:3, 3] -= j * CFG.d_back * z
+        closed = cube_sim.close(X, x[2])
+        if len(closed.contacts) >= 3:
+            pts = np.array([c.p_OC for c in closed.contacts])
+            nrm = np.array([c.n_OC for c in closed.contacts])
+            qs.append(force_closure(pts, nrm, 1.0, 8, radius=cube_sim.radius).q_lp)
+    assert len(qs) == out.tested
+    assert sum(math.isfinite(q) for q in qs) == out.fc
+    assert out.best.q_lp == pytest.approx(min(qs), rel=1e-9)
+
+
+def test_paper_loop_stops_at_the_first_grasp_with_fewer_than_three_contacts():
+    obj = load_object("cylinder")
+    paper = GraspSimulator(GraspScene(obj), SimulationConfig(loop="paper"))
+    reach = GraspSimulator(GraspScene(obj), CFG)
+    lower, upper = posture_bounds(obj.radius)
+    rng = np.random.default_rng(2)
+    fewer = 0
+    for x in lower + rng.random((12, 7)) * (upper - lower):
+        a, b = paper.run(x), reach.run(x)
+        assert a.closings <= b.closings and a.tested <= b.tested
+        fewer += a.closings < b.closings
+    assert fewer > 0
+
+
+def test_grasps_touching_the_environment_are_rejected():
+    obj, env = load_scene("horse on table")
+    scene = GraspScene(obj, environment=env)
+    sim = GraspSimulator(scene, CFG)
+    # from straight below, through the table: the hand meets the table, never the horse
+    out = sim.run(axis_posture(0.0, np.pi))
+    assert out.collided and out.tested == 0 and out.best is None
+    lower, upper = posture_bounds(obj.radius)
+    rng = np.random.default_rng(5)
+    reported = 0
+    env_ids = set(scene.environment_geometry_ids)
+    for x in lower + rng.random((25, 7)) * (upper - lower):
+        out = sim.run(x)
+        if out.best is None:
+            continue
+        reported += 1
+        scene.set_configuration(out.best.X_OH, out.best.posture)
+        near = [p for p in scene.query_object().ComputeSignedDistancePairwiseClosestPoints(CFG.contact_tolerance)
+                if p.id_A in env_ids or p.id_B in env_ids]
+        assert not near and not out.best.environment_contact
+    assert reported > 0
+
+
+def test_config_validation():
+    for bad in (dict(mu=0.0), dict(edges=2), dict(d_back=-1.0), dict(objective="force"),
+                dict(loop="forever"), dict(contact_tolerance=1e-4), dict(solver="glpk"),
+                dict(query_distance=float("nan"))):
+        with pytest.raises(InputError):
+            GraspSimulator(GraspScene(load_object("cube")), SimulationConfig(**bad))
+    with pytest.raises(InputError):
+        GraspSimulator(GraspScene(load_object("cube")), CFG).run(np.zeros(6))
+
+
+# ------------------------------------------------------------------------------ the sweep
+
+SWEEP_POSTURES = 12  # per object here; benchmarks/simulation.py runs 200 per object
+OBJECTS = sorted({o for o, _ in SCENES.values()})
+
+
+def sharp_edges(mesh):
+    return mesh.vertices[mesh.face_adjacency_edges[mesh.face_adjacency_angles > np.radians(10.0)]]
+
+
+def distance_to_segments(p, seg):
+    if len(seg) == 0:
+        return np.inf
+    a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-30), 0, 1)
+    return float(np.linalg.norm(a + t[:, None] * ab - p, axis=1).min())
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_sweep_contacts_on_the_true_mesh(name):
+    scene_name = next(s for s, (o, e) in SCENES.items() if o == name)  # the horse is on its table
+    obj, env = load_scene(scene_name)
+    scene = GraspScene(obj, environment=env)
+    sim = GraspSimulator(scene, CFG)
+    mesh, edges = obj.mesh, sharp_edges(obj.mesh)
+    lower, upper = posture_bounds(obj.radius)
+    rng = np.random.default_rng(11)
+    contacts, worst = 0, 0.0
+    bound = 1e-3
+    for x in lower + rng.random((SWEEP_POSTURES, 7)) * (upper - lower):
+        app = sim.approach(palm_pose(x, sim.rho_h), x[2])
+        if app.missed:
+            continue
+        for k in range(40):
+            X = app.X_OH.copy()
+            X[:3, 3] -= k * CFG.d_back * X[:3, 2]
+            closed = sim.close(X, x[2])
+            if not any(c.link.endswith(("_proximal", "_distal")) for c in closed.contacts):
+                break
+            if closed.environment_contact:
+                continue  # rejected, never reported (test_grasps_touching_the_environment_are_rejected)
+            scene.set_configuration(X, HandPosture(x[2], closed.proximal, closed.distal))
+            deepest = min(d.distance for d in scene.hand_object_signed_distances(0.0)) \
+                if scene.hand_object_collision() else 0.0
+            assert deepest >= -1e-3
+            if not closed.contacts:
+                continue
+            pts = np.array([c.p_OC for c in closed.contacts])
+            near, dist, face = closest_on_mesh(mesh, pts)
+            assert dist.max() <= bound, (name, dist.max())
+            worst = max(worst, dist.max())
+            for c, q, f in zip(closed.contacts, near, face):
+                contacts += 1
+                bary = trimesh.triangles.points_to_barycentric(mesh.triangles[f][None], q[None])[0]
+                if np.all(bary > 1e-3) and distance_to_segments(q, edges) > 3e-3:
+                    assert angle_deg(c.n_OC, -mesh.face_normals[f]) <= 10.0, (name, c)
+    assert contacts > 0
