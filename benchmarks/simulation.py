@@ -207,6 +207,27 @@ def sweep(object_name: str, count: int, seed: int, config: SimulationConfig) -> 
             "over_10deg": int((angle > 10).sum())}
 
 
+def annealing_rates(scenes, iterations: int, seed: int) -> list[str]:
+    """Table 3's own measure: a planner run (SA, Table 2) per scene, tested grasps / search time."""
+    from drake_grasp.plan import PlanConfig, plan
+
+    rows = ["| scene | SA iterations | postures | tested | FC | time [s] | tested/s | paper tested/s | ratio "
+            "| best Q_LP | paper Q_LP | r_ball | paper r_ball |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in scenes:
+        obj_name, env = SCENES[name]
+        res = plan(PlanConfig(object=obj_name, environment=tuple(env), iterations=iterations, seed=seed),
+                   progress=False)
+        paper = PAPER_TABLE3[name]
+        rate_ = res.tested_grasps / res.time_s
+        paper_rate = paper["tested"] / paper["time_s"]
+        fmt = (lambda v: "—" if v is None else f"{v:.3f}")
+        rows.append(f"| {name} | {iterations} | {res.evaluations} | {res.tested_grasps} | {res.fc_grasps} | "
+                    f"{res.time_s:.1f} | {rate_:.0f} | {paper_rate:.1f} | {rate_ / paper_rate:.0f}× | "
+                    f"{fmt(res.q_lp)} | {paper['Q_LP']:.3f} | {fmt(res.r_ball)} | {paper['r_ball']:.3f} |")
+        print(rows[-1], flush=True)
+    return rows
+
+
 def profile(scene_name: str, count: int, seed: int, config: SimulationConfig) -> str:
     obj, env = load_scene(scene_name)
     sim = GraspSimulator(GraspScene(obj, environment=env), config)
@@ -230,9 +251,25 @@ def main(argv=None) -> int:
     p.add_argument("--solver", default="clarabel", help="FC LP solver: clarabel (default) or clp")
     p.add_argument("--no-sweep", action="store_true", help="skip the geometric sweep")
     p.add_argument("--profile", metavar="SCENE", help="print a cProfile of one scene and exit")
-    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "simulation.md"))
+    p.add_argument("--sa", type=int, metavar="ITERATIONS",
+                   help="instead: one planner run (SA) per scene with this many iterations (paper: 70), "
+                        "written to --out (default results/simulation_sa.md)")
+    p.add_argument("--out", default=None, help="output markdown (default benchmarks/results/simulation.md)")
     args = p.parse_args(argv)
     config = SimulationConfig(solver=args.solver)
+    results = ROOT / "benchmarks" / "results"
+    if args.sa:
+        out = Path(args.out or results / "simulation_sa.md")
+        lines = ["# Planner runs (SA, Table 2) per scene: Table 3's tested grasps per second", "",
+                 f"`python benchmarks/simulation.py --sa {args.sa} --seed {args.seed}` on {platform.machine()}, "
+                 f"Python {platform.python_version()}, one thread, {time.strftime('%Y-%m-%d')} (2 shared cores: "
+                 "noisy). Each row is `drake_grasp.plan.plan` with the defaults (Q_LP objective, μ = 1, m = 8, "
+                 "d_back = 5 mm); rate = tested grasps / search time, as Table 3's tested grasps / time.", ""]
+        lines += annealing_rates(args.scenes, args.sa, args.seed)
+        out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        print(f"wrote {out}")
+        return 0
+    args.out = args.out or str(results / "simulation.md")
     if args.profile:
         print(profile(args.profile, args.postures, args.seed, config))
         return 0

@@ -26,11 +26,22 @@ the object: "missed"). While closing, a point of the proximal link moves along a
 length ≤ ρ·dθ, ρ its distance from the proximal axis; a point of the distal link, which turns
 with the proximal link and by a further dθ/3 about its own axis (eq. 23), moves ≤ (ρ_pd +
 ρ_d/3)·dθ. So a turn dθ = d/L, L that link's bound, is safe; each finger uses its own links'
-distances. Each step aims at a gap of half the tolerance (``d − tol/2``), so steps converge
-geometrically into [0, tol] and never land on the exact touching configuration (where the
-normal is undefined). One SceneGraph query (``ComputeSignedDistancePairwiseClosestPoints``
-with ``query_distance``) per step gives every hand geometry's distance at once; a geometry
-with no pair in range is at least ``query_distance`` away.
+distances, and the distal bound is tabulated over the distal angle (the curled finger is
+slower). Each step aims at a gap below the tolerance (``d − tol/2`` approaching, ``d − tol/4``
+closing), so steps converge geometrically into [0, tol] and never land on the exact touching
+configuration (where the normal is undefined). One SceneGraph query
+(``ComputeSignedDistancePairwiseClosestPoints``) per step gives every hand geometry's distance
+at once; a geometry with no pair in range is at least that range away. While closing, the
+range starts at ``query_distance`` and doubles (to ``max_query_distance``) while a finger is
+out of range. Closing queries run in a second diagram context in which the palm and knuckles
+(which do not move) are filtered out; their contacts come from one query of the open hand.
+
+**Overshoot guard.** FCL's GJK can overestimate a Box–Convex distance by millimetres (seen:
+3.9 mm reported, 1.0 mm exact, against an independent QP), which voids the Lipschitz
+argument for that step. A step that ends in penetration is therefore bracketed: the joint (or
+the approach travel) is bisected between the last clear value and the penetrating one until
+the gap is back in [0, tol]. A thin feature crossed entirely within such an overestimated step
+would go unnoticed; we have not seen one.
 
 **Closing (§5.1, the breakaway clutch).** All three fingers close together and act
 independently. A moving finger turns its proximal joint with the coupled distal (θ2 =
@@ -45,7 +56,10 @@ checked (the scene filters hand–hand pairs), as in the paper's description.
 than ``merge_distance`` to each other (overlapping convex pieces of a non-convex object) are
 merged, keeping the closest pair. The normal at a witness point interior to one face (or to
 coplanar faces) of the piece is that face's normal; at an edge or vertex of the piece it is
-SceneGraph's witness direction. **Order** (deterministic): by link in
+SceneGraph's witness direction. A non-convex object is simulated with its convex pieces, whose
+hulls deviate from the true surface by up to ~1-2 mm and 30° in normal (CoACD); with
+``project_contacts`` (default) each contact is moved to the nearest point of the true mesh
+within 5 mm and takes the mesh's normal there (the mean over the faces sharing that point). **Order** (deterministic): by link in
 ``BarrettHand.link_names`` (palm, finger1 knuckle/proximal/distal, finger2 ..., finger3 ...),
 then by the point's x, y, z. The first contact is the FC test's reduction point c_1.
 
