@@ -18,7 +18,8 @@ Table 3 (Q_LP, r_ball, time, tested grasps, FC grasps). Ctrl-C stops the search 
 reports (and writes) the best grasp found so far, with ``"interrupted": true``.
 
 Output: ``--out DIR`` writes ``DIR/result.json`` and ``DIR/quality.png`` (best quality versus
-iteration, as Fig. 7/9/10), and ``DIR/scene.html`` with ``--meshcat``; ``--json`` prints the
+iteration, as Fig. 7/9/10) and ``DIR/scene.html`` (a self-contained Meshcat page of the best
+grasp and a replay of the search, viewable offline); ``--json`` prints the
 result on stdout. Files are written atomically: never half-written. result.json holds:
 
   format          "drake_grasp.plan/1"
@@ -95,7 +96,7 @@ class PlanConfig:
         seed: random seed; None draws one (recorded in the result).
         objective: "q_lp" or "r_ball"; None: ``SimulationConfig.objective`` ("q_lp").
         out: output directory, or None.
-        meshcat: show the search in Meshcat (needs drake_grasp.viz).
+        meshcat: show the search live in Meshcat (with ``out``, scene.html is written either way).
         json: print the result as JSON on stdout (CLI only).
         annealing: the other SA parameters (its ``iterations`` is overridden by ``iterations``).
     """
@@ -171,7 +172,7 @@ class PlanResult:
         history: one :class:`~drake_grasp.anneal.IterationRecord` per SA iteration (costs:
             Q_LP, or -r_ball with the r_ball objective).
         interrupted: the search was stopped early.
-        viewer: the drake_grasp.viz viewer with --meshcat, else None.
+        viewer: the drake_grasp.viz viewer (with --meshcat or --out), else None.
     """
 
     config: PlanConfig
@@ -327,9 +328,11 @@ def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = 
         np.random.SeedSequence().generate_state(1)[0])
     config = dataclasses.replace(config, seed=seed)
     viewer = recorder = None
-    if config.meshcat:
+    if config.meshcat or config.out is not None:
+        # --out writes scene.html (best grasp + replay) even without a live viewer: then the
+        # Meshcat server listens on an ephemeral localhost port and nobody is told its URL.
         viz = _viz()
-        viewer = viz.GraspViewer()
+        viewer = viz.GraspViewer(None if config.meshcat else _quiet_meshcat())
         viewer.show_object(obj)
         viewer.show_environment(environment)
         recorder = viewer.recorder(scene)
@@ -531,6 +534,18 @@ def _check_int(name: str, value, low: int, hint: str) -> None:
     ok = not isinstance(value, bool) and isinstance(value, (int, np.integer)) and value >= low
     if not ok:
         raise InputError(f"{name} must be an integer ≥ {low}, got {value!r} ({hint})")
+
+
+def _quiet_meshcat():
+    from pydrake.geometry import Meshcat
+
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)  # not "listening at <url>": nobody is meant to connect
+    try:
+        return Meshcat(port=0)
+    finally:
+        drake_log.setLevel(level)
 
 
 def _viz():

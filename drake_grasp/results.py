@@ -150,9 +150,7 @@ def plot_quality(path, history: Sequence[dict], *, label: str, title: str) -> No
         label: y-axis label, e.g. "Q_LP (lower is better)".
         title: the plot title.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+    # A bare Figure needs no backend: selecting one here would switch a notebook's backend.
     from matplotlib.figure import Figure  # no pyplot: no global state, no GUI backend
 
     it = [h["iteration"] for h in history]

@@ -111,6 +111,31 @@ class FakeSimulator:
         return FakeGrasp(X_OH.copy(), posture, contacts, q if fc else math.inf, fc, r_ball)
 
 
+class FakeViewer:
+    """Stands in for drake_grasp.viz.GraspViewer: records what the planner asked it to draw."""
+
+    def __init__(self, meshcat=None):
+        self.calls = []
+
+    def __getattr__(self, name):  # show_object, show_environment, show_grasp, ...
+        return lambda *args, **kwargs: self.calls.append(name)
+
+    def recorder(self, scene):
+        viewer = self
+
+        class Recorder:
+            def __call__(self, iteration, grasp, best):
+                viewer.calls.append("step")
+
+            def finish(self):
+                viewer.calls.append("replay")
+
+        return Recorder()
+
+    def static_html(self):
+        return "<html>" + " ".join(self.calls) + "</html>"
+
+
 @pytest.fixture
 def fake_sim(monkeypatch, tmp_path):
     scene = types.ModuleType("drake_grasp.scene")
@@ -119,6 +144,10 @@ def fake_sim(monkeypatch, tmp_path):
     simulate.GraspSimulator, simulate.SimulationConfig = FakeSimulator, FakeConfig
     monkeypatch.setitem(sys.modules, "drake_grasp.scene", scene)
     monkeypatch.setitem(sys.modules, "drake_grasp.simulate", simulate)
+    viz = types.ModuleType("drake_grasp.viz")
+    viz.GraspViewer = FakeViewer
+    monkeypatch.setattr(plan_module, "_viz", lambda: viz)
+    monkeypatch.setattr(plan_module, "_quiet_meshcat", lambda: None)
     monkeypatch.setenv("DRAKE_GRASP_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(FakeSimulator, "log", [])
     monkeypatch.setattr(FakeSimulator, "interrupt_at", None)
@@ -267,6 +296,10 @@ def test_result_layout_frames_and_reevaluation(capsys, fake_sim, box, tmp_path):
     for key in ("object", "params", "seed", "best", "q_lp", "r_ball", "time_s",
                 "tested_grasps", "fc_grasps", "history", "frame", "center_of_mass"):
         assert key in result
+    assert sorted(p.name for p in out_dir.iterdir()) == ["quality.png", "result.json",
+                                                         "scene.html"]
+    html = (out_dir / "scene.html").read_text()  # --out alone writes the page, no --meshcat
+    assert "show_object" in html and "show_grasp" in html and "replay" in html
     assert result["seed"] == 11 and result["params"]["iterations"] == 6
     assert result["params"]["mu"] == 1.0 and result["params"]["edges"] == 8
     assert result["params"]["annealing"]["iters_per_temperature"] == 5
@@ -393,3 +426,32 @@ def test_non_watertight_mesh_warns_and_still_runs(capsys, fake_sim, tmp_path, mo
     assert code == 0, err
     assert "watertight" in err
     assert (tmp_path / "w" / "result.json").exists()
+
+
+def test_plane_end_to_end_reevaluates_to_the_recorded_grasp(capsys, tmp_path):
+    """The real pipeline on the shipped plane: result.json replays to the same Q_LP/contacts."""
+    from drake_grasp.hand import HandPosture
+    from drake_grasp.objects import load_object
+    from drake_grasp.scene import GraspScene
+    from drake_grasp.simulate import GraspSimulator, SimulationConfig
+
+    code, out, err = run_main(capsys, "--object", "plane.obj", "--iterations", 3, "--seed", 1,
+                              "--out", tmp_path)
+    assert code == 0, err
+    assert out.startswith("plane: Q_LP ")
+    result = read_result(tmp_path)
+    best = result["best"]
+    assert best is not None and result["q_lp"] is not None and math.isfinite(result["q_lp"])
+    assert result["fc_grasps"] >= 1 and result["tested_grasps"] >= result["fc_grasps"]
+    assert (tmp_path / "scene.html").stat().st_size > 10_000
+
+    obj = load_object("plane.obj")
+    sim = GraspSimulator(GraspScene(obj), SimulationConfig())
+    again = sim.evaluate_posture(pose_in_object_frame(best, result["center_of_mass"]),
+                                 HandPosture(best["spread"], best["proximal"], best["distal"]))
+    assert again.q_lp == pytest.approx(result["q_lp"], rel=1e-6)
+    got = sorted((c.link, tuple(np.asarray(c.p_OC) + result["center_of_mass"]))
+                 for c in again.contacts)
+    want = sorted((c["link"], tuple(c["point"])) for c in best["contacts"])
+    assert [link for link, _ in got] == [link for link, _ in want]
+    np.testing.assert_allclose([p for _, p in got], [p for _, p in want], atol=1e-7)
