@@ -10,13 +10,17 @@
    strict test: 0 ∈ int conv(T ∪ {0}) ⇔ 0 ∈ int conv(T) ⇔ cone(T) = R³. We exclude them.
    The check is exact and qhull-free: cone(T) ≠ R³ iff some plane through 0 has every t on
    one side, and if one exists then one exists that contains two of the t (an extreme ray
-   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs. For large sets each
+   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs. Pairs of one
+   contact all give the plane ⊥ d_i, so three of them stand for it. For large sets each
    contact's torques (a planar sector ⊥ d_i) are first replaced by its two bounding rays, or
-   by ±e1, ±e2 when they fill the plane. "Strictly":
-   a candidate plane with ``max_k u·t_k <= tol16 · max_k |t_k|`` (|u| = 1, tol16 = 1e-9) fails it.
+   by ±e1, ±e2 when they fill the plane. "Strictly": a candidate plane with
+   ``max_k u·t_k <= tol16 · scale · |u|`` fails it, scale = the largest torque component
+   |t_kc| and tol16 = 1e-9 (pairs with |t_a × t_b| <= 1e-12 scale² are skipped as parallel).
 3. The LP (14)-(15): ``min fᵀx  s.t.  A x = [-z_k; 0], x >= 0`` with ``A = [v_ij; t_ij]``,
    weights ``f = n`` on contact k's coefficients and 1 elsewhere. Infeasible → not FC,
-   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*.
+   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*. By default its dual ``max bᵀy  s.t.
+   Aᵀy <= f`` is solved (6 variables instead of n·m; same optimum, x* = the multipliers;
+   :class:`ForceClosureLP`), with the torque rows scaled to O(1) (Q_LP does not depend on it).
 
 Algorithm 1 is exactly equivalent to force closure of the linearized cones (no counter-
 examples beyond tolerances): LP feasibility says the pure forces through p_k (zero torque
@@ -54,8 +58,10 @@ import time
 
 import numpy as np
 from pydrake.solvers import (
+    Binding,
     ClarabelSolver,
     ClpSolver,
+    EvaluatorBase,
     MathematicalProgram,
     SolutionResult,
     SolverOptions,
@@ -64,6 +70,9 @@ from pydrake.solvers import (
 from drake_grasp.contacts import (
     _check_frames,
     _check_scaling,
+    _frame_rows,
+    _wrenches_into,
+    cone_template,
     contact_frames,
     cross,
     friction_cone_edges,
@@ -72,6 +81,8 @@ from drake_grasp.contacts import (
 from drake_grasp.errors import InputError, SolverError
 
 __all__ = [
+    "CLARABEL_OPTIONS",
+    "FORMS",
     "SOLVERS",
     "ForceClosureLP",
     "ForceClosureResult",
@@ -85,10 +96,38 @@ __all__ = [
 
 SOLVERS = {"clarabel": ClarabelSolver, "clp": ClpSolver}
 TOL16 = 1e-9  # relative margin of condition (16), see the module docstring
+_FOUND = SolutionResult.kSolutionFound
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 _UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
-_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
 _DIRECT_MAX = 40  # above this many torques, prune each contact's sector to its two extremes
+
+
+FORMS = ("dual", "primal")
+# Clarabel settings for these tiny, well-scaled LPs (6 x n*m). Iterative refinement and
+# equilibration cost ~40 % of the solve and are not needed; without them the stopping test at
+# Clarabel's 1e-8 left Q_LP off by up to 8e-6 (relative), so the gap/feasibility tolerances are
+# 1e-9; a step fraction of 0.999 saves one of ~8 iterations. Checked on the 10,000 grasps of
+# benchmarks/fc_agreement.py: the same verdict and failed step as stock Clarabel on every grasp,
+# Q_LP within 6e-8 of HiGHS. Infeasibility tolerances stay at Clarabel's defaults.
+CLARABEL_OPTIONS = {
+    "iterative_refinement_enable": False,
+    "equilibrate_enable": False,
+    "tol_gap_abs": 1e-9,
+    "tol_gap_rel": 1e-9,
+    "tol_feas": 1e-9,
+    "max_step_fraction": 0.999,
+}
+
+
+def _solver_options(instance, values: dict) -> SolverOptions | None:
+    """One SolverOptions object for ``{name: value}``, built once per program (None if empty)."""
+    if not values:
+        return None
+    options = SolverOptions()
+    for name, value in values.items():
+        options.SetOption(instance.solver_id(), name, value)
+    return options
 
 
 def _make_solver(solver: str):
@@ -108,35 +147,75 @@ def _status_name(status) -> str:
 # --------------------------------------------------------------------------- condition (16)
 
 
-def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
+def _flat_cross_indices(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Flat indices into t.ravel() (t of shape (N, 3)) giving t_a × t_b for the pairs (a, b).
+
+    Component c of t_a × t_b is t_a[c+1] t_b[c+2] - t_a[c+2] t_b[c+1] (indices mod 3); the four
+    (3, P) arrays index those factors, so one gather per factor builds every candidate normal.
+    """
+    c = np.arange(3)[:, None]
+    c1, c2 = (c + 1) % 3, (c + 2) % 3
+    return 3 * a + c1, 3 * b + c2, 3 * a + c2, 3 * b + c1
+
+
+def _pair_indices(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_flat_cross_indices` for all pairs a < b of ``count`` vectors, cached."""
     pair = _PAIRS.get(count)
     if pair is None:
-        pair = np.triu_indices(count, 1)
-        _PAIRS[count] = pair
+        pair = _PAIRS[count] = _flat_cross_indices(*np.triu_indices(count, 1))
     return pair
 
 
-def _positively_span(t: np.ndarray, tol: float) -> bool:
-    """True iff the (N, 3) vectors t positively span R³ with relative margin ``tol``."""
-    tt = t.T  # component rows are contiguous: much faster than slicing (N, 3)
-    scale = float(np.abs(tt).max()) if t.size else 0.0
+def _contact_pair_indices(contacts: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Candidate pairs for torques grouped by contact (m each): same planes as all pairs, fewer.
+
+    Two torques of one contact i span the plane ⊥ d_i (t_a × t_b = d_i (d_i · (v_a × v_b))),
+    so all of that contact's C(m, 2) pairs give one candidate plane; three pairs of edges a
+    third of the cone apart stand for it (their v_a × v_b form a basis, so they cannot all
+    vanish unless d_i = 0). Pairs from different contacts are all kept.
+    """
+    key = (-contacts, m)  # negative: never clashes with _pair_indices' keys
+    pair = _PAIRS.get(key)
+    if pair is None:
+        first, second = [], []
+        spread = (0, m // 3, (2 * m) // 3)
+        for i in range(contacts):
+            for j in range(3):
+                first.append(i * m + spread[j])
+                second.append(i * m + spread[(j + 1) % 3])
+            rest = np.arange((i + 1) * m, contacts * m)
+            first += [i * m + e for e in range(m) for _ in rest]
+            second += [r for _ in range(m) for r in rest]
+        pair = _PAIRS[key] = _flat_cross_indices(np.array(first, dtype=int), np.array(second, dtype=int))
+    return pair
+
+
+def _positively_span(t: np.ndarray, tol: float, pairs=None) -> bool:
+    """True iff the (N, 3) vectors t positively span R³ with relative margin ``tol``.
+
+    Tries every plane through 0 spanned by two of the t (normal u = t_a × t_b, skipped when
+    |u| <= 1e-12 scale², i.e. t_a ∥ t_b) and fails if every t lies on one side of one of them:
+    ``max_k ±u·t_k <= tol · scale · |u|`` with scale = max_k,c |t_kc| (largest component).
+    ``pairs`` (from :func:`_contact_pair_indices`) replaces all pairs by an equivalent subset.
+    """
+    t = np.ascontiguousarray(t, dtype=float)
+    tf = t.reshape(-1)
+    if tf.size == 0:
+        return False
+    scale = float(np.abs(tf).max())
     if scale == 0.0:
         return False
-    a, b = _pairs(tt.shape[1])
-    x, y, z = tt[0], tt[1], tt[2]
-    xa, ya, za, xb, yb, zb = x[a], y[a], z[a], x[b], y[b], z[b]
-    u = np.empty((3, a.size))  # candidate plane normals t_a × t_b
-    u[0] = ya * zb - za * yb
-    u[1] = za * xb - xa * zb
-    u[2] = xa * yb - ya * xb
-    norm = np.sqrt((u * u).sum(axis=0))
+    i1, j1, i2, j2 = _pair_indices(t.shape[0]) if pairs is None else pairs
+    u = tf[i1] * tf[j1]  # (3, pairs): candidate plane normals t_a × t_b
+    u -= tf[i2] * tf[j2]
+    norm = np.sqrt(np.einsum("ij,ij->j", u, u))
     keep = norm > 1e-12 * scale * scale
     if not keep.any():
         return False  # all torques collinear
-    proj = t @ u  # (N, pairs)
-    margin = tol * scale * norm
-    # a plane ±u with every torque on one side (within the margin) refutes (16)
-    return not (np.any((proj.max(axis=0) <= margin) & keep) or np.any((proj.min(axis=0) >= -margin) & keep))
+    proj = t @ u  # (N, pairs); reductions along axis 0 are the fast ones here
+    # the less-occupied side of each plane: all torques on one side (within the margin) refutes (16)
+    side = np.minimum(proj.max(axis=0), -proj.min(axis=0))
+    return not np.any((side <= norm * (tol * scale)) & keep)
 
 
 def _sector_extremes(t: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -237,41 +316,84 @@ class ForceClosureResult:
 class ForceClosureLP:
     """The LP (14)-(15) for n contacts and m edges, built once and updated in place.
 
+    Two equivalent programs are offered (``form``):
+
+    * ``"dual"`` (default, fastest): ``max bᵀy  s.t.  Aᵀy <= f`` with ``b = [-z_k; 0]``,
+      6 variables and n·m inequalities. y = 0 is strictly feasible (f > 0), so by LP duality
+      the primal (14) is feasible iff this is bounded, with the same optimum Q_LP; x* is read
+      from the multipliers of ``Aᵀy <= f``. An unbounded dual is reported as the primal's
+      ``lp_status = "kInfeasibleConstraints"``.
+    * ``"primal"``: (14)-(15) exactly as written, ``min fᵀx  s.t.  A x = b, x >= 0``.
+
     Args:
         n: number of contacts (>= 1).
         m: number of cone edges (>= 3).
         solver: ``"clarabel"`` (interior point, as in the paper; default) or ``"clp"``.
-        solver_options: optional ``{name: value}`` passed to the solver, e.g.
-            ``{"iterative_refinement_enable": False}`` makes Clarabel ~30 % faster on these
-            small LPs (same answers on Liu's grasp; not the default).
+        solver_options: optional ``{name: value}`` passed to the solver, on top of
+            :data:`CLARABEL_OPTIONS` for Clarabel (pass ``{"iterative_refinement_enable":
+            True, "equilibrate_enable": True}`` for Clarabel's own defaults).
+        form: ``"dual"`` or ``"primal"``, see above.
+
+    Attributes:
+        prog: the ``MathematicalProgram`` that is solved.
+        x: its decision variables (n*m coefficients for ``"primal"``, the 6 dual variables
+            y for ``"dual"``).
     """
 
-    def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None):
+    def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None, *,
+                 form: str = "dual"):
         if n < 1 or m < 3:
             raise InputError(f"ForceClosureLP needs n >= 1 and m >= 3, got n={n}, m={m}")
-        self.n, self.m, self.solver = int(n), int(m), solver
+        if form not in FORMS:
+            raise InputError(f"form must be one of {FORMS}, got {form!r}")
+        self.n, self.m, self.solver, self.form = int(n), int(m), solver, form
         self._solver = _make_solver(solver)
-        self._options = None
-        if solver_options:
-            self._options = SolverOptions()
-            for name, value in solver_options.items():
-                self._options.SetOption(self._solver.solver_id(), name, value)
+        defaults = CLARABEL_OPTIONS if solver == "clarabel" else {}
+        self._options = _solver_options(self._solver, {**defaults, **(solver_options or {})})
         size = self.n * self.m
+        # W[i, j] = [v_ij, t_ij], the columns of A; filled in place by every solve
+        self._W = np.zeros((self.n, self.m, 6))
+        self._W_flat = self._W.reshape(-1)
+        self._weights = {}  # reduction contact k -> cost weights f (n on contact k, 1 elsewhere)
+        self._torques = {}  # reduction contact k -> flat indices of the other contacts' torques in W
         self.prog = MathematicalProgram()
-        self.x = self.prog.NewContinuousVariables(size, "x")
-        self._eq = self.prog.AddLinearEqualityConstraint(np.zeros((6, size)), np.zeros(6), self.x).evaluator()
-        self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
-        self._cost = self.prog.AddLinearCost(np.ones(size), 0.0, self.x).evaluator()
-        self._k = None
-        self._A = np.zeros((6, size))
-        self._b = np.zeros(6)
+        if form == "primal":
+            self.x = self.prog.NewContinuousVariables(size, "x")
+            self._eq = self.prog.AddLinearEqualityConstraint(np.zeros((6, size)), np.zeros(6), self.x).evaluator()
+            self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
+            self._cost = self.prog.AddLinearCost(np.ones(size), 0.0, self.x).evaluator()
+            self._b = np.zeros(6)
+            self._k = None
+        else:
+            self.x = self.prog.NewContinuousVariables(6, "y")
+            self._lower = np.full(size, -np.inf)
+            binding = self.prog.AddLinearConstraint(np.zeros((size, 6)), self._lower, np.ones(size), self.x)
+            self._con = binding.evaluator()
+            # GetDualSolution takes a Binding[EvaluatorBase]; converting once saves ~6 µs per call
+            self._con_binding = Binding[EvaluatorBase](self._con, binding.variables())
+            self._cost = self.prog.AddLinearCost(np.zeros(6), 0.0, self.x).evaluator()
+            self._c = np.zeros(6)
 
-    def _set_reduction_point(self, k: int) -> None:
-        if k != self._k:
+    def _weights_for(self, k: int) -> np.ndarray:
+        f = self._weights.get(k)
+        if f is None:
             f = np.ones(self.n * self.m)
             f[k * self.m:(k + 1) * self.m] = self.n
-            self._cost.UpdateCoefficients(f, 0.0)
-            self._k = k
+            f.flags.writeable = False
+            self._weights[k] = f
+        return f
+
+    def _condition_16(self, k: int, d: np.ndarray) -> bool:
+        """Condition (16) on the torques in W of every contact but k."""
+        n, m = self.n, self.m
+        if (n - 1) * m > _DIRECT_MAX:
+            others = np.r_[0:k, k + 1:n]
+            return condition_16(self._W[others, :, 3:], d[others])
+        index = self._torques.get(k)
+        if index is None:
+            rows = np.r_[0:k * m, (k + 1) * m:n * m]
+            index = self._torques[k] = (6 * rows[:, None] + np.arange(3, 6)).reshape(-1)
+        return _positively_span(self._W_flat[index].reshape(-1, 3), TOL16, _contact_pair_indices(n - 1, m))
 
     def solve(
         self,
@@ -292,7 +414,9 @@ class ForceClosureLP:
             normals: (n, 3) inward normals n_OC.
             mu: Coulomb friction coefficient (> 0).
             reduction_point: index k of the contact playing c_1 (0-based).
-            radius: torque radius r [m] (does not change the result, only the conditioning).
+            radius: torque radius r [m]. It changes nothing: the result does not depend on
+                it, and the torque rows are rescaled internally (to largest |d_i| = 1) for
+                the solver's sake. Kept for the symmetry with ``primitive_wrenches``.
             scaling: edge scaling, ``"normal"`` (eq. 2) or ``"unit"``.
             frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
             validate: check the inputs (set False on a hot path with trusted data).
@@ -322,33 +446,56 @@ class ForceClosureLP:
         if n < 3:
             return ForceClosureResult(False, math.inf, False, "too_few_contacts", "not_solved", self.solver,
                                       time.perf_counter() - start)
-        v = friction_cone_edges(normals, mu, m, scaling, frames=frames, validate=False)  # (n, m, 3)
-        d = (points - points[k]) / radius
-        t = cross(d[:, None, :], v)  # (n, m, 3); row k is zero
-        others = np.r_[0:k, k + 1:n]
-        if not condition_16(t[others], d[others]):
+        F, d = self._fill(points, normals, mu, k, scaling, frames)
+        if not self._condition_16(k, d):
             return ForceClosureResult(False, math.inf, False, "condition_16", "not_solved", self.solver,
                                       time.perf_counter() - start)
-        A = self._A
-        A[:3] = v.reshape(-1, 3).T
-        A[3:] = t.reshape(-1, 3).T
-        z = normals[k]
-        self._b[:3] = -z / math.sqrt(float(z @ z))
-        self._eq.UpdateCoefficients(A, self._b)
-        self._set_reduction_point(k)
+        return self._run_lp(k, F[k, 2], start)
+
+    # The three steps of solve(), separate so that benchmarks/fc_test.py can time each one.
+
+    def _fill(self, points, normals, mu, k, scaling, frames) -> tuple[np.ndarray, np.ndarray]:
+        """Fills W with [v_ij, t_ij]; returns the frame rows (n, 3, 3) and the scaled arms d_i (n, 3)."""
+        F = _frame_rows(normals) if frames is None else np.asarray(frames, dtype=float).transpose(0, 2, 1)
+        d = points - points[k]
+        # Scaling the torque rows changes neither the LP's optimum nor (16); scale them to O(1)
+        # whatever the units and r, so that Clarabel needs no equilibration.
+        size = float(np.abs(d).max())
+        if size > 0.0:
+            d *= 1.0 / size
+        _wrenches_into(self._W, cone_template(self.m, mu, scaling), F, d)  # t_kj = 0 since d_k = 0
+        return F, d
+
+    def _run_lp(self, k: int, z: np.ndarray, start: float) -> ForceClosureResult:
+        """Updates the program for reduction contact k (unit inward normal z) and solves it."""
+        if self.form == "dual":
+            self._con.UpdateCoefficients(self._W_flat.reshape(-1, 6), self._lower, self._weights_for(k))
+            self._c[:3] = z  # min z·y_f = -max bᵀy
+            self._cost.UpdateCoefficients(self._c, 0.0)
+        else:
+            self._b[:3] = -z
+            self._eq.UpdateCoefficients(self._W_flat.reshape(-1, 6).T, self._b)
+            if k != self._k:
+                self._cost.UpdateCoefficients(self._weights_for(k), 0.0)
+                self._k = k
         result = self._solver.Solve(self.prog, None, self._options)
         status = result.get_solution_result()
-        if status == SolutionResult.kSolutionFound:
-            return ForceClosureResult(True, float(result.get_optimal_cost()), True, None, _status_name(status),
-                                      self.solver, time.perf_counter() - start, result.get_x_val())
-        if status in _INFEASIBLE:
-            return ForceClosureResult(False, math.inf, True, "lp_infeasible", _status_name(status), self.solver,
+        if status == _FOUND:
+            if self.form == "dual":
+                q, x = -result.get_optimal_cost(), -result.GetDualSolution(self._con_binding)
+            else:
+                q, x = result.get_optimal_cost(), result.get_x_val()
+            return ForceClosureResult(True, float(q), True, None, "kSolutionFound", self.solver,
+                                      time.perf_counter() - start, x)
+        if (status in _UNBOUNDED) if self.form == "dual" else (status in _INFEASIBLE):
+            name = "kInfeasibleConstraints" if self.form == "dual" else _status_name(status)
+            return ForceClosureResult(False, math.inf, True, "lp_infeasible", name, self.solver,
                                       time.perf_counter() - start)
-        raise SolverError(f"{self.solver} ended with {_status_name(status)} on the FC LP (n={n}, m={m}); "
-                          f"try solver='clp' or another m")
+        raise SolverError(f"{self.solver} ended with {_status_name(status)} on the FC LP (n={self.n}, m={self.m}, "
+                          f"form={self.form!r}); try solver='clp', form='primal' or another m")
 
 
-_LP_CACHE: dict[tuple[int, int, str], ForceClosureLP] = {}
+_LP_CACHE: dict[tuple[int, int, str, str], ForceClosureLP] = {}
 
 
 def force_closure(
@@ -363,8 +510,9 @@ def force_closure(
     solver: str = "clarabel",
     frames=None,
     validate: bool = True,
+    form: str = "dual",
 ) -> ForceClosureResult:
-    """The paper's FC test (Algorithm 1) with a program cached per (n, m, solver).
+    """The paper's FC test (Algorithm 1) with a program cached per (n, m, solver, form).
 
     Args:
         points: (n, 3) contact points p_OC [m].
@@ -372,11 +520,13 @@ def force_closure(
         mu: Coulomb friction coefficient (> 0).
         edges: number m of cone edges (>= 3).
         reduction_point: index k of the contact playing c_1 (0-based; default the first).
-        radius: torque radius r [m].
+        radius: torque radius r [m]; the result does not depend on it (see
+            :meth:`ForceClosureLP.solve`).
         scaling: ``"normal"`` (eq. 2, default) or ``"unit"``.
         solver: ``"clarabel"`` (default) or ``"clp"``.
         frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
         validate: check the inputs (set False on a hot path with trusted data).
+        form: ``"dual"`` (default) or ``"primal"``, see :class:`ForceClosureLP`.
 
     Returns:
         A :class:`ForceClosureResult`.
@@ -384,12 +534,12 @@ def force_closure(
     if validate:
         points, normals = validate_contacts(points, normals, mu, edges, radius=radius)
     n = len(points)
-    key = (n, int(edges), solver)
+    key = (n, int(edges), solver, form)
     lp = _LP_CACHE.get(key)
     if lp is None:
         if n == 0:
             raise InputError("no contacts given; pass at least one point and normal")
-        lp = _LP_CACHE[key] = ForceClosureLP(n, int(edges), solver)
+        lp = _LP_CACHE[key] = ForceClosureLP(n, int(edges), solver, form=form)
     return lp.solve(points, normals, mu, reduction_point=reduction_point, radius=radius, scaling=scaling,
                     frames=frames, validate=validate)
 
@@ -425,11 +575,14 @@ class RayShootingLP:
         count: number N = n*m of wrenches.
         solver: ``"clarabel"`` (default) or ``"clp"``.
         tol: FC iff z* < 1 - tol.
+        solver_options: optional ``{name: value}`` for the solver (default: the solver's own
+            settings; pass :data:`CLARABEL_OPTIONS` to time it like :class:`ForceClosureLP`).
     """
 
-    def __init__(self, count: int, solver: str = "clarabel", tol: float = 1e-7):
+    def __init__(self, count: int, solver: str = "clarabel", tol: float = 1e-7, solver_options: dict | None = None):
         self.count, self.solver, self.tol = int(count), solver, tol
         self._solver = _make_solver(solver)
+        self._options = _solver_options(self._solver, solver_options or {})
         self.prog = MathematicalProgram()
         self.y = self.prog.NewContinuousVariables(6, "y")
         self._ub = np.ones(self.count)
@@ -447,7 +600,7 @@ class RayShootingLP:
         center = w.mean(axis=0)
         self._con.UpdateCoefficients(w - center, self._lb, self._ub)
         self._cost.UpdateCoefficients(center, 0.0)  # min P·y = -max (-P)·y
-        result = self._solver.Solve(self.prog, None, None)
+        result = self._solver.Solve(self.prog, None, self._options)
         status = result.get_solution_result()
         self.last_status = _status_name(status)
         if status == SolutionResult.kSolutionFound:

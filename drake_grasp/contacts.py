@@ -40,6 +40,7 @@ __all__ = [
     "EDGE_SCALINGS",
     "CentralAxis",
     "central_axis",
+    "cone_template",
     "contact_frames",
     "cross",
     "friction_cone_edges",
@@ -49,17 +50,55 @@ __all__ = [
 
 EDGE_SCALINGS = ("normal", "unit")
 
-# Cached unit-circle tables, one per (m, scaling, mu) would be too many; cache per m only.
-_CIRCLES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+# Row c of the skew table is a × e_c for a = (a0, a1, a2): component l equals
+# _SKEW_SIGN[c, l] * a[_SKEW_INDEX[c, l]]. Used for z × e_k (the y axis) and for the rows
+# d × x, d × y, d × z that turn edges into torques.
+_SKEW_INDEX = np.array([[0, 2, 1], [2, 0, 0], [1, 0, 0]])
+_SKEW_SIGN = np.array([[0.0, 1.0, -1.0], [-1.0, 0.0, 1.0], [1.0, -1.0, 0.0]])
+_EYE = np.eye(3)
+_SKEW_MAP = np.zeros((3, 9))  # a @ _SKEW_MAP = the three rows a × e_c, flattened
+for _c in range(3):
+    for _l in range(3):
+        _SKEW_MAP[_SKEW_INDEX[_c, _l], 3 * _c + _l] += _SKEW_SIGN[_c, _l]
+del _c, _l
+_ROWS: dict[int, np.ndarray] = {}
+_TEMPLATES: dict[tuple[int, float, str], np.ndarray] = {}
+_PY_FRAMES_MAX = 12  # up to this many contacts, frames are built in plain Python (fewer numpy calls)
 
 
-def _circle(m: int) -> tuple[np.ndarray, np.ndarray]:
-    table = _CIRCLES.get(m)
-    if table is None:
-        theta = 2.0 * np.pi * np.arange(m) / m
-        table = (np.cos(theta), np.sin(theta))
-        _CIRCLES[m] = table
-    return table
+def _rows(n: int) -> np.ndarray:
+    rows = _ROWS.get(n)
+    if rows is None:
+        rows = _ROWS[n] = np.arange(n)
+    return rows
+
+
+def cone_template(edges: int, mu: float, scaling: str = "normal") -> np.ndarray:
+    """Returns the m edges s_j of eq. 2 in the contact frame, cached per (m, mu, scaling).
+
+    Args:
+        edges: number m of edges (>= 3).
+        mu: friction coefficient (> 0).
+        scaling: ``"normal"`` (s_j · z = 1) or ``"unit"`` (|s_j| = 1).
+
+    Returns:
+        (m, 3) read-only array, row j = (mu cos θ_j, mu sin θ_j, 1) [/ sqrt(1 + mu²)].
+    """
+    key = (int(edges), float(mu), scaling)
+    s = _TEMPLATES.get(key)
+    if s is None:
+        theta = 2.0 * np.pi * np.arange(key[0]) / key[0]
+        s = np.empty((key[0], 3))
+        s[:, 0] = mu * np.cos(theta)
+        s[:, 1] = mu * np.sin(theta)
+        s[:, 2] = 1.0
+        if scaling == "unit":
+            s /= math.sqrt(1.0 + mu * mu)
+        s.flags.writeable = False
+        if len(_TEMPLATES) > 256:  # many distinct mu: keep the cache bounded
+            _TEMPLATES.clear()
+        _TEMPLATES[key] = s
+    return s
 
 
 def validate_contacts(points, normals=None, mu=None, edges=None, *, radius=None):
@@ -122,6 +161,46 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _frame_rows_python(normals: np.ndarray) -> np.ndarray:
+    """The rows (x, y, z) of each contact frame, one contact at a time (fast for small n)."""
+    rows = []
+    for a, b, c in normals.tolist():
+        s = 1.0 / math.sqrt(a * a + b * b + c * c)
+        a, b, c = a * s, b * s, c * s
+        if abs(a) <= abs(b) and abs(a) <= abs(c):  # helper axis e_0 (first on ties, as argmin)
+            q = 1.0 / math.sqrt(1.0 - a * a)
+            rows.append(((1.0 - a * a) * q, -a * b * q, -a * c * q, 0.0, c * q, -b * q, a, b, c))
+        elif abs(b) <= abs(c):  # e_1
+            q = 1.0 / math.sqrt(1.0 - b * b)
+            rows.append((-b * a * q, (1.0 - b * b) * q, -b * c * q, -c * q, 0.0, a * q, a, b, c))
+        else:  # e_2
+            q = 1.0 / math.sqrt(1.0 - c * c)
+            rows.append((-c * a * q, -c * b * q, (1.0 - c * c) * q, b * q, -a * q, 0.0, a, b, c))
+    return np.array(rows).reshape(-1, 3, 3)
+
+
+def _frame_rows_numpy(normals: np.ndarray) -> np.ndarray:
+    """The rows (x, y, z) of each contact frame, vectorized (fast for large n)."""
+    z = normals / np.sqrt(np.einsum("ij,ij->i", normals, normals))[:, None]
+    rows = _rows(z.shape[0])
+    k = np.abs(z).argmin(axis=1)
+    zk = z[rows, k]
+    F = np.empty((z.shape[0], 3, 3))
+    np.multiply(z, -zk[:, None], out=F[:, 0])
+    F[:, 0] += _EYE[k]  # e_k - z_k z
+    np.multiply(z[rows[:, None], _SKEW_INDEX[k]], _SKEW_SIGN[k], out=F[:, 1])  # z × e_k
+    F[:, :2] *= (1.0 / np.sqrt(1.0 - zk * zk))[:, None, None]  # both have length sqrt(1 - z_k²)
+    F[:, 2] = z
+    return F
+
+
+def _frame_rows(normals: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) frames as rows (x_i, y_i, z_i), i.e. R_OC_iᵀ, for (n, 3) float normals."""
+    if normals.shape[0] <= _PY_FRAMES_MAX:
+        return _frame_rows_python(normals)
+    return _frame_rows_numpy(normals)
+
+
 def contact_frames(normals) -> np.ndarray:
     """Returns the contact frames R_OC_i, one rotation per contact.
 
@@ -131,22 +210,23 @@ def contact_frames(normals) -> np.ndarray:
     Returns:
         (n, 3, 3) rotation matrices whose columns are (x_i, y_i, z_i) in O, with
         z_i = n_OC_i / |n_OC_i| and x_i built from the object axis least aligned with z_i
-        (see the module docstring).
+        (see the module docstring). With k that axis, x_i = (e_k - z_k z_i) / sqrt(1 - z_k²)
+        and y_i = z_i × x_i = (z_i × e_k) / sqrt(1 - z_k²).
     """
-    z = np.asarray(normals, dtype=float)
-    z = z / np.sqrt(np.einsum("ij,ij->i", z, z))[:, None]
-    rows = np.arange(z.shape[0])
-    k = np.argmin(np.abs(z), axis=1)
-    # x = e_k - z_k z, normalized (|x|² = 1 - z_k²).
-    zk = z[rows, k]
-    x = -zk[:, None] * z
-    x[rows, k] += 1.0
-    x /= np.sqrt(1.0 - zk * zk)[:, None]
-    frames = np.empty((z.shape[0], 3, 3))
-    frames[:, :, 0] = x
-    frames[:, :, 1] = cross(z, x)
-    frames[:, :, 2] = z
-    return frames
+    return _frame_rows(np.asarray(normals, dtype=float)).transpose(0, 2, 1)
+
+
+def _skew_rows(a: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) with row c of block i equal to a_i × e_c, so that v @ block = a_i × v."""
+    return (a @ _SKEW_MAP).reshape(-1, 3, 3)
+
+
+def _wrenches_into(out: np.ndarray, s: np.ndarray, frame_rows: np.ndarray, arm: np.ndarray) -> np.ndarray:
+    """Fills out (n, m, 6) with [v_ij, arm_i × v_ij], v_ij = R_i s_j: two batched matmuls."""
+    v = out[:, :, :3]
+    np.matmul(s, frame_rows, out=v)  # v_i = S R_iᵀ
+    np.matmul(v, _skew_rows(arm), out=out[:, :, 3:])
+    return out
 
 
 def _check_frames(frames, normals) -> np.ndarray:
@@ -186,17 +266,10 @@ def friction_cone_edges(
         if frames is not None:
             frames = _check_frames(frames, normals)
     if frames is None:
-        frames = contact_frames(normals)
-    cos, sin = _circle(int(edges))
-    # s_j in the contact frame, (m, 3).
-    s = np.empty((int(edges), 3))
-    s[:, 0] = mu * cos
-    s[:, 1] = mu * sin
-    s[:, 2] = 1.0
-    if scaling == "unit":
-        s /= math.sqrt(1.0 + mu * mu)
-    # v_ij = R_i s_j, i.e. v_i = s R_iᵀ  ->  (n, m, 3)
-    return np.matmul(s, frames.transpose(0, 2, 1))
+        F = _frame_rows(np.asarray(normals, dtype=float))
+    else:
+        F = np.asarray(frames, dtype=float).transpose(0, 2, 1)
+    return np.matmul(cone_template(edges, mu, scaling), F)  # v_i = S R_iᵀ, (n, m, 3)
 
 
 def primitive_wrenches(
@@ -236,14 +309,13 @@ def primitive_wrenches(
             frames = _check_frames(frames, normals)
     else:
         points = np.asarray(points, dtype=float)
-    v = friction_cone_edges(normals, mu, edges, scaling, frames=frames, validate=False)
+    normals = np.asarray(normals, dtype=float)
+    F = _frame_rows(normals) if frames is None else np.asarray(frames, dtype=float).transpose(0, 2, 1)
     arm = points if center is None else points - np.asarray(center, dtype=float)
     if radius != 1.0:
         arm = arm / radius
-    n, m = v.shape[0], v.shape[1]
-    w = np.empty((n, m, 6))
-    w[:, :, :3] = v
-    w[:, :, 3:] = cross(arm[:, None, :], v)
+    n, m = points.shape[0], int(edges)
+    w = _wrenches_into(np.empty((n, m, 6)), cone_template(m, mu, scaling), F, arm)
     return w.reshape(n * m, 6)
 
 

@@ -1,5 +1,6 @@
 """The paper's FC test (Algorithm 1) and its baselines (drake_grasp.closure)."""
 
+import itertools
 import math
 
 import numpy as np
@@ -9,6 +10,7 @@ from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from drake_grasp.closure import (
+    FORMS,
     ForceClosureLP,
     _positively_span,
     condition_16,
@@ -123,6 +125,23 @@ def test_condition_16_pruning_keeps_the_answer():
         assert condition_16(t, d[1:]) is _positively_span(t.reshape(-1, 3), 1e-9)
 
 
+def test_condition_16_in_the_program_matches_all_pairs():
+    # ForceClosureLP tests (16) with one candidate plane per contact instead of all its pairs
+    rng = np.random.default_rng(14)
+    seen = {True: 0, False: 0}
+    for _ in range(300):
+        points, normals, mu, _ = random_grasp(rng, n=int(rng.integers(3, 6)))
+        m = int(rng.choice([3, 4, 8]))
+        k = int(rng.integers(len(points)))
+        v = friction_cone_edges(normals, mu, m)
+        t = np.cross((points - points[k])[:, None, :], v)
+        expected = _positively_span(np.delete(t, k, axis=0).reshape(-1, 3), 1e-9)
+        result = ForceClosureLP(len(points), m).solve(points, normals, mu, reduction_point=k)
+        assert result.condition_16 is expected
+        seen[expected] += 1
+    assert min(seen.values()) > 30
+
+
 def test_condition_16_pruning_on_a_many_contact_grasp():
     # the glass grasp (18 contacts, mu = 1): most contacts' torques fill their whole plane
     from drake_grasp.paths import EXAMPLES_DIR
@@ -148,6 +167,48 @@ def test_result_fields_and_solvers():
         assert np.all(result.x >= -1e-8)
 
 
+def test_dual_multipliers_are_an_optimal_primal_solution():
+    # the dual form reads x* from the multipliers of Aᵀy <= f: check it against (14)-(15) directly
+    rng = np.random.default_rng(12)
+    done = 0
+    while done < 15:
+        points, normals, mu, m = random_grasp(rng)
+        k = int(rng.integers(len(points)))
+        for solver in ("clarabel", "clp"):
+            result = force_closure(points, normals, mu, m, reduction_point=k, solver=solver, form="dual")
+            if not result.force_closure:
+                break
+            n = len(points)
+            v = friction_cone_edges(normals, mu, m)
+            t = np.cross((points - points[k])[:, None, :], v)
+            A = np.vstack([v.reshape(-1, 3).T, t.reshape(-1, 3).T])
+            z = normals[k] / np.linalg.norm(normals[k])
+            np.testing.assert_allclose(A @ result.x, np.r_[-z, 0, 0, 0], atol=1e-6)
+            assert np.all(result.x >= -1e-8)
+            f = np.ones(n * m)
+            f[k * m:(k + 1) * m] = n
+            assert f @ result.x == pytest.approx(result.q_lp, rel=1e-6)
+        else:
+            done += 1
+
+
+def test_forms_and_clarabel_settings_agree():
+    # dual vs primal program, tuned vs stock Clarabel settings: same verdict, same Q_LP
+    stock = {"iterative_refinement_enable": True, "equilibrate_enable": True}
+    rng = np.random.default_rng(13)
+    for _ in range(150):
+        points, normals, mu, m = random_grasp(rng)
+        n = len(points)
+        results = [ForceClosureLP(n, m, solver, options, form=form).solve(points, normals, mu)
+                   for solver, options, form in [("clarabel", None, "dual"), ("clarabel", stock, "dual"),
+                                                 ("clarabel", None, "primal"), ("clarabel", stock, "primal"),
+                                                 ("clp", None, "dual"), ("clp", None, "primal")]]
+        assert len({(r.force_closure, r.failed, r.lp_status) for r in results}) == 1
+        if results[0].force_closure:
+            for r in results[1:]:
+                assert r.q_lp == pytest.approx(results[0].q_lp, rel=1e-6)
+
+
 def test_solver_options_are_passed():
     fast = ForceClosureLP(4, 8, solver_options={"iterative_refinement_enable": False})
     assert fast.solve(LIU_POINTS, LIU_NORMALS, 0.5).q_lp == pytest.approx(linprog_q(LIU_POINTS, LIU_NORMALS, 0.5, 8, 0),
@@ -168,6 +229,8 @@ def test_program_is_reused_and_reduction_point_switches():
         lp.solve(LIU_POINTS[:3], LIU_NORMALS[:3], 0.5)
     with pytest.raises(InputError, match="solver"):
         ForceClosureLP(4, 8, solver="gurobi-ish")
+    with pytest.raises(InputError, match="form"):
+        ForceClosureLP(4, 8, form="both")
 
 
 # ----------------------------------------------------------------- independent checks
@@ -180,8 +243,8 @@ def test_q_lp_matches_scipy_linprog():
         points, normals, mu, m = random_grasp(rng)
         k = int(rng.integers(len(points)))
         ref = linprog_q(points, normals, mu, m, k)
-        for solver in ("clarabel", "clp"):
-            result = force_closure(points, normals, mu, m, reduction_point=k, solver=solver)
+        for solver, form in itertools.product(("clarabel", "clp"), FORMS):
+            result = force_closure(points, normals, mu, m, reduction_point=k, solver=solver, form=form)
             if math.isinf(ref):
                 assert not result.force_closure
             else:

@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 from drake_grasp.contacts import (
+    _frame_rows_numpy,
+    _frame_rows_python,
     central_axis,
+    cone_template,
     contact_frames,
     cross,
     friction_cone_edges,
@@ -33,6 +36,30 @@ def test_frames_are_right_handed_rotations_with_z_along_the_normal(rng):
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
         assert np.linalg.det(R) == pytest.approx(1.0)
         np.testing.assert_allclose(R[:, 2], n / np.linalg.norm(n), atol=1e-12)
+
+
+def test_frames_follow_the_documented_construction_in_both_code_paths(rng):
+    # small n is built contact by contact in Python, large n vectorized: both must be the rule
+    # "helper axis = the object axis least aligned with z (first on ties), x ⊥ z in its plane"
+    normals = np.vstack([random_normals(rng, 40), [[1, 1, 0], [0, 1, 1], [1, 1, 1], [-2, 2, 2]]])
+    for rows in (_frame_rows_python(normals), _frame_rows_numpy(normals)):
+        for (x, y, z), n in zip(rows, normals):
+            zn = n / np.linalg.norm(n)
+            k = int(np.argmin(np.abs(zn)))
+            helper = np.eye(3)[k] - zn[k] * zn
+            np.testing.assert_allclose(z, zn, atol=1e-12)
+            np.testing.assert_allclose(x, helper / np.linalg.norm(helper), atol=1e-12)
+            np.testing.assert_allclose(y, np.cross(z, x), atol=1e-12)
+    np.testing.assert_allclose(_frame_rows_python(normals), _frame_rows_numpy(normals), atol=1e-14)
+
+
+def test_cone_template_is_eq_2_and_read_only():
+    s = cone_template(6, 0.5)
+    theta = 2 * np.pi * np.arange(6) / 6
+    np.testing.assert_allclose(s, np.c_[0.5 * np.cos(theta), 0.5 * np.sin(theta), np.ones(6)], atol=1e-15)
+    np.testing.assert_allclose(cone_template(6, 0.5, "unit"), s / math.sqrt(1.25), atol=1e-15)
+    with pytest.raises(ValueError):
+        s[0, 0] = 1.0  # shared by every caller: must not be writable
 
 
 def test_normal_scaling_edges_satisfy_eq_2(rng):
