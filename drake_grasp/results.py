@@ -1,17 +1,20 @@
-"""Writing a planner's result: JSON conversion, the quality plot, atomic output files.
+"""A planner's result: JSON conversion, the quality plot, atomic output files, reading back.
 
-The key layout of ``result.json`` is documented in :mod:`drake_grasp.plan`. Everything here is
-free of Drake; a grasp is anything with the fields of ``drake_grasp.simulate.SimulatedGrasp``.
+The key layout of ``result.json`` is documented in :mod:`drake_grasp.plan`. Writing is free of
+Drake; a grasp is anything with the fields of ``drake_grasp.simulate.SimulatedGrasp``.
+:func:`load_result` reads a result back and re-evaluates its best grasp (that needs Drake).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
 import pathlib
 import tempfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -171,3 +174,74 @@ def plot_quality(path, history: Sequence[dict], *, label: str, title: str) -> No
     fig.tight_layout()
     fig.savefig(path, format="png")
 
+
+
+@dataclass(frozen=True)
+class LoadedResult:
+    """A result.json read back, with what it takes to re-evaluate its best grasp.
+
+    Attributes:
+        data: the JSON object as written (file coordinates, see drake_grasp.plan).
+        object: the GraspObject reloaded from ``object.source`` at ``object.scale``.
+        environment: the environment GraspObjects, in the object's frame O.
+        simulation: the SimulationConfig of the run.
+        X_OH: (4, 4) the best grasp's palm pose in the object's centre-of-mass frame O, or None.
+        posture: the best grasp's HandPosture, or None when no grasp was FC.
+    """
+
+    data: dict
+    object: object
+    environment: tuple
+    simulation: object
+    X_OH: np.ndarray | None
+    posture: object | None
+
+    def reevaluate(self):
+        """Simulates the recorded best grasp again (no motion): a SimulatedGrasp."""
+        from drake_grasp.scene import GraspScene
+        from drake_grasp.simulate import GraspSimulator
+
+        if self.posture is None:
+            raise InputError("this result has no best grasp to re-evaluate (no FC grasp found)")
+        scene = GraspScene(self.object, environment=self.environment)
+        return GraspSimulator(scene, self.simulation).evaluate_posture(self.X_OH, self.posture)
+
+
+def load_result(path) -> LoadedResult:
+    """Reads a planner result.json and reloads its object, environment and best grasp.
+
+    Args:
+        path: the result.json written by ``python -m drake_grasp.plan --out DIR``.
+
+    Raises:
+        InputError: the file is missing, not JSON, or not a drake_grasp.plan result; or its
+            mesh cannot be found (a result of an in-memory mesh has no ``source``).
+    """
+    from drake_grasp.hand import HandPosture
+    from drake_grasp.objects import load_environment, load_object
+    from drake_grasp.simulate import SimulationConfig
+
+    path = pathlib.Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"result file '{path}' does not exist; pass the result.json "
+                         "that plan --out wrote") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"cannot read result file '{path}' as JSON ({exc})") from None
+    if not isinstance(data, dict) or not str(data.get("format", "")).startswith("drake_grasp.plan/"):
+        raise InputError(f"'{path}' is not a drake_grasp.plan result (no 'format' key)")
+    source = data["object"].get("source")
+    if source is None:
+        raise InputError(f"'{path}' was planned on an in-memory mesh (object.source is null); "
+                         "load the mesh yourself and use GraspSimulator.evaluate_posture")
+    obj = load_object(source, scale=data["object"]["scale"])
+    environment = tuple(load_environment(e["source"], obj) for e in data.get("environment", []))
+    fields = {f.name for f in dataclasses.fields(SimulationConfig)}
+    simulation = SimulationConfig(**{k: v for k, v in data["params"].items() if k in fields})
+    best = data.get("best")
+    X_OH = posture = None
+    if best is not None:
+        X_OH = pose_in_object_frame(best, data["center_of_mass"])
+        posture = HandPosture(best["spread"], best["proximal"], best["distal"])
+    return LoadedResult(data, obj, environment, simulation, X_OH, posture)

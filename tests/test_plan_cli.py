@@ -455,3 +455,27 @@ def test_plane_end_to_end_reevaluates_to_the_recorded_grasp(capsys, tmp_path):
     want = sorted((c["link"], tuple(c["point"])) for c in best["contacts"])
     assert [link for link, _ in got] == [link for link, _ in want]
     np.testing.assert_allclose([p for _, p in got], [p for _, p in want], atol=1e-7)
+
+
+def test_load_result_reevaluates_the_best_grasp(capsys, tmp_path):
+    from drake_grasp import load_result
+
+    code, _, err = run_main(capsys, "--object", "cube", "--iterations", 2, "--seed", 3,
+                            "--out", tmp_path)
+    assert code == 0, err
+    loaded = load_result(tmp_path / "result.json")
+    assert loaded.object.name == "cube" and loaded.simulation.mu == 1.0
+    again = loaded.reevaluate()
+    assert again.q_lp == pytest.approx(loaded.data["q_lp"], rel=1e-6)
+    assert len(again.contacts) == len(loaded.data["best"]["contacts"])
+
+
+def test_load_result_rejects_a_file_that_is_not_a_result(tmp_path):
+    from drake_grasp import InputError, load_result
+
+    bad = tmp_path / "other.json"
+    bad.write_text('{"points": []}')
+    with pytest.raises(InputError, match="not a drake_grasp.plan result"):
+        load_result(bad)
+    with pytest.raises(InputError, match="does not exist"):
+        load_result(tmp_path / "missing.json")
