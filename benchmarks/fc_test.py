@@ -5,7 +5,12 @@ grasp at μ = 1 (``examples/glass_18_contacts.json``), for m ∈ {4, 8, 12, 16, 
 For each: the median wall time per test of the paper's test (condition (16) + LP (14)) and of
 the ray-shooting test (rank check + LP), with the same solver (Clarabel and Clp), their ratio,
 and the time of r_ball (qhull, QJ). "solve" columns time the solver call alone on the same
-program. Also reproduces Table 1 (grasp 1) and reports which conventions do it.
+program. Both tests use the same solver settings (:data:`CLARABEL_OPTIONS` for Clarabel).
+Then the hot path the grasp simulation uses (``force_closure(..., validate=False)``, n = 4,
+m = 8, program reused) split into numpy prep (frames, edges, torques), condition (16) and the
+solver call (coefficient updates, Solve, reading the result), for both LP forms and for
+Clarabel with its stock settings. Also reproduces Table 1 (grasp 1) and reports which
+conventions do it.
 
     python benchmarks/fc_test.py [--quick]
 
@@ -22,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_grasp.closure import ForceClosureLP, RayShootingLP, force_closure
+from drake_grasp.closure import CLARABEL_OPTIONS, ForceClosureLP, RayShootingLP, force_closure
 from drake_grasp.contacts import primitive_wrenches
 from drake_grasp.metrics import r_ball
 from drake_grasp.paths import EXAMPLES_DIR
@@ -59,15 +64,16 @@ def compare(points, normals, mu, m, center, radius, budget, reps):
     w = primitive_wrenches(points, normals, mu, m, center=center, radius=radius)
     for solver in ("clarabel", "clp"):
         lp = ForceClosureLP(n, m, solver)
-        ray = RayShootingLP(n * m, solver)
+        ray = RayShootingLP(n * m, solver, solver_options=CLARABEL_OPTIONS if solver == "clarabel" else None)
         result = lp.solve(points, normals, mu, radius=radius)
         fc_ray = ray.solve(w)
         row[f"paper_{solver}"] = median_time(lambda: lp.solve(points, normals, mu, radius=radius), budget, reps)
         row[f"ray_{solver}"] = median_time(
             lambda: ray.solve(primitive_wrenches(points, normals, mu, m, center=center, radius=radius)), budget, reps)
         if result.failed != "condition_16":  # the program holds this grasp's data
-            row[f"paper_solve_{solver}"] = median_time(lambda: lp._solver.Solve(lp.prog, None, None), budget, reps)
-        row[f"ray_solve_{solver}"] = median_time(lambda: ray._solver.Solve(ray.prog, None, None), budget, reps)
+            row[f"paper_solve_{solver}"] = median_time(lambda: lp._solver.Solve(lp.prog, None, lp._options),
+                                                       budget, reps)
+        row[f"ray_solve_{solver}"] = median_time(lambda: ray._solver.Solve(ray.prog, None, ray._options), budget, reps)
         row["fc"], row["fc_ray"], row["q_lp"] = result.force_closure, fc_ray, result.q_lp
     big = n * m > 400
     row["r_ball"] = median_time(lambda: r_ball(w), budget * (3 if big else 1), 3 if big else reps, min_reps=1)
@@ -77,6 +83,61 @@ def compare(points, normals, mu, m, center, radius, budget, reps):
     row["hot_clp"] = median_time(
         lambda: force_closure(points, normals, mu, m, radius=radius, solver="clp", validate=False), budget, reps)
     return row
+
+
+COLLINEAR_POINTS = np.array([[x, 0.0, 0.0] for x in (-1.0, -0.3, 0.4, 1.0)])  # fails condition (16)
+COLLINEAR_NORMALS = np.array([[1, 0, 0], [0, 1, 0], [0, -1, 1], [-1, 0, 0]], dtype=float)
+STOCK_CLARABEL = {"iterative_refinement_enable": True, "equilibrate_enable": True, "tol_gap_abs": 1e-8,
+                  "tol_gap_rel": 1e-8, "tol_feas": 1e-8, "max_step_fraction": 0.99}
+
+
+def hot_path(points, normals, mu, m, solver, form, options, reps):
+    """Medians [s] of the parts of ForceClosureLP.solve(validate=False) and of the whole call.
+
+    Runs the same private steps solve() runs, in the same order, with a clock between them:
+    numpy prep (``_fill``: frames, edges, torques), condition (16), the solver call
+    (``_run_lp``: coefficient updates, Solve, reading the result). ``whole`` times
+    ``force_closure``-style calls of ``lp.solve`` (argument handling and result included).
+    """
+    lp = ForceClosureLP(len(points), m, solver, options, form=form)
+    first = lp.solve(points, normals, mu)
+    clock = time.perf_counter
+    parts = np.empty((reps, 4))
+    for rep in range(reps):
+        t0 = clock()
+        F, d = lp._fill(points, normals, mu, 0, "normal", None)
+        t1 = clock()
+        ok = lp._condition_16(0, d)
+        t2 = clock()
+        if ok:
+            lp._run_lp(0, F[0, 2], t2)
+        t3 = clock()
+        lp.solve(points, normals, mu, validate=False)
+        t4 = clock()
+        parts[rep] = (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
+    prep, c16, lp_call, whole = np.median(parts, axis=0)
+    return {"prep": prep, "c16": c16, "lp": lp_call, "whole": whole, "fc": first.force_closure,
+            "failed": first.failed}
+
+
+def hot_path_lines(cases, reps):
+    lines = ["## Hot path: n = 4, m = 8, program reused, `validate=False`", "",
+             "Median per test [µs]; parts timed in sequence inside one loop (their sum is below the whole",
+             "call by the argument handling and the result object). Default = dual form with",
+             f"`CLARABEL_OPTIONS` = `{CLARABEL_OPTIONS}`; stock = Clarabel's own settings.", "",
+             "| case | solver | form | numpy prep | condition (16) | solver call | whole test |",
+             "|---|---|---|---|---|---|---|"]
+    configs = [("clarabel", "dual", None, "dual (default)"), ("clarabel", "primal", None, "primal"),
+               ("clarabel", "dual", STOCK_CLARABEL, "dual, stock settings"),
+               ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"),
+               ("clp", "dual", None, "dual (default)"), ("clp", "primal", None, "primal")]
+    for name, points, normals, mu in cases:
+        for solver, form, options, label in configs:
+            r = hot_path(points, normals, mu, 8, solver, form, options, reps)
+            lines.append(f"| {name} ({'FC' if r['fc'] else r['failed']}) | {solver} | {label} | {us(r['prep'])} | "
+                         f"{us(r['c16'])} | {us(r['lp'])} | {us(r['whole'])} |")
+            print(lines[-1], flush=True)
+    return lines
 
 
 def table_1_lines(points, normals):
@@ -112,10 +173,17 @@ def table_1_lines(points, normals):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="short time budgets (a smoke run)")
+    parser.add_argument("--hot-only", action="store_true", help="only the hot-path table (printed, not written)")
     args = parser.parse_args()
     budget, reps = (0.05, 20) if args.quick else (0.4, 400)
+    hot_reps = 200 if args.quick else 5000
     liu_p, liu_n, _ = load("liu_grasp.json")
     glass_p, glass_n, glass = load("glass_18_contacts.json")
+    hot_cases = [("Liu, μ = 0.5", liu_p, liu_n, 0.5), ("Liu, μ = 0.3", liu_p, liu_n, 0.3),
+                 ("4 collinear contacts, μ = 1", COLLINEAR_POINTS, COLLINEAR_NORMALS, 1.0)]
+    hot = hot_path_lines(hot_cases, hot_reps)
+    if args.hot_only:
+        return
     cases = [("Liu, μ = 0.3", liu_p, liu_n, 0.3, np.zeros(3), 1.0),
              ("Liu, μ = 0.5", liu_p, liu_n, 0.5, np.zeros(3), 1.0),
              ("glass n = 18, μ = 1", glass_p, glass_n, 1.0, np.array(glass["center"]), glass["radius"])]
@@ -123,12 +191,12 @@ def main() -> None:
               "| solve only: paper / ray Clarabel [µs] | solve only: paper / ray Clp [µs] | r_ball [µs] |")
     lines = [header, "|" + "---|" * 12]
     ratios = {"clarabel": {}, "clp": {}}
-    hot = {}
+    hot_m8 = {}
     for name, points, normals, mu, center, radius in cases:
         for m in EDGES:
             row = compare(points, normals, mu, m, center, radius, budget, reps)
             if m == 8:
-                hot[name] = (row["hot_clarabel"], row["hot_clp"])
+                hot_m8[name] = (row["hot_clarabel"], row["hot_clp"])
             cells = [name, str(m), ("FC" if row["fc"] else "not FC") + ("" if row["fc"] == row["fc_ray"] else " (ray differs!)")]
             for solver in ("clarabel", "clp"):
                 ratio = row[f"paper_{solver}"] / row[f"ray_{solver}"]
@@ -148,7 +216,7 @@ def main() -> None:
         summary.append(f"| {name} | {mean['clarabel']:.2f} | {mean['clp']:.2f} |")
     summary += ["", "Hot path at m = 8 (Liu: n = 4), program reused, `force_closure(..., validate=False)`, median [µs]:", "",
                 "| case | Clarabel | Clp |", "|---|---|---|"]
-    for name, (clarabel, clp) in hot.items():
+    for name, (clarabel, clp) in hot_m8.items():
         summary.append(f"| {name} | {us(clarabel)} | {us(clp)} |")
     text = "\n".join([
         "# FC-test timings (paper Fig. 5) and Table 1",
@@ -159,7 +227,7 @@ def main() -> None:
         "paper = condition (16) + LP (14)-(15) (`ForceClosureLP.solve`); ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
         "",
-        *lines, *summary, "", *table_1_lines(liu_p, liu_n), "",
+        *lines, *summary, "", *hot, "", *table_1_lines(liu_p, liu_n), "",
     ])
     print("\n".join(summary))
     RESULTS.parent.mkdir(parents=True, exist_ok=True)

@@ -198,7 +198,8 @@ def _positively_span(t: np.ndarray, tol: float, pairs=None) -> bool:
     ``max_k ±u·t_k <= tol · scale · |u|`` with scale = max_k,c |t_kc| (largest component).
     ``pairs`` (from :func:`_contact_pair_indices`) replaces all pairs by an equivalent subset.
     """
-    t = np.ascontiguousarray(t, dtype=float)
+    if not (isinstance(t, np.ndarray) and t.dtype == float and t.flags.c_contiguous):
+        t = np.ascontiguousarray(t, dtype=float)
     tf = t.reshape(-1)
     if tf.size == 0:
         return False
@@ -210,12 +211,12 @@ def _positively_span(t: np.ndarray, tol: float, pairs=None) -> bool:
     u -= tf[i2] * tf[j2]
     norm = np.sqrt(np.einsum("ij,ij->j", u, u))
     keep = norm > 1e-12 * scale * scale
-    if not keep.any():
-        return False  # all torques collinear
     proj = t @ u  # (N, pairs); reductions along axis 0 are the fast ones here
     # the less-occupied side of each plane: all torques on one side (within the margin) refutes (16)
     side = np.minimum(proj.max(axis=0), -proj.min(axis=0))
-    return not np.any((side <= norm * (tol * scale)) & keep)
+    if np.any((side <= norm * (tol * scale)) & keep):
+        return False
+    return bool(keep.any())  # no plane kept: all torques collinear
 
 
 def _sector_extremes(t: np.ndarray, d: np.ndarray) -> np.ndarray:
