@@ -100,7 +100,7 @@ _FOUND = SolutionResult.kSolutionFound
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 _UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
 _PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
-_DIRECT_MAX = 40  # above this many torques, prune each contact's sector to its two extremes
+_DIRECT_MAX = 60  # above this many torques, prune each contact's sector first (measured crossover)
 
 
 FORMS = ("dual", "primal")

@@ -114,7 +114,7 @@ def test_positively_span_matches_qhull_in_3d():
 
 
 def test_condition_16_pruning_keeps_the_answer():
-    # > 40 torques triggers the per-contact sector pruning; compare with the unpruned check
+    # > 60 torques (n >= 5 here) triggers the per-contact sector pruning; compare with the unpruned check
     rng = np.random.default_rng(4)
     for _ in range(200):
         points, normals, mu, _ = random_grasp(rng)
