@@ -123,14 +123,14 @@ def hot_path(points, normals, mu, m, solver, form, options, reps):
 def hot_path_lines(cases, reps):
     lines = ["## Hot path: n = 4, m = 8, program reused, `validate=False`", "",
              "Median per test [µs]; parts timed in sequence inside one loop (their sum is below the whole",
-             "call by the argument handling and the result object). Default = dual form with",
+             "call by the argument handling and the result object). Default = primal form (the paper's LP) with",
              f"`CLARABEL_OPTIONS` = `{CLARABEL_OPTIONS}`; stock = Clarabel's own settings.", "",
              "| case | solver | form | numpy prep | condition (16) | solver call | whole test |",
              "|---|---|---|---|---|---|---|"]
-    configs = [("clarabel", "dual", None, "dual (default)"), ("clarabel", "primal", None, "primal"),
+    configs = [("clarabel", "primal", None, "primal (default)"), ("clarabel", "dual", None, "dual"),
                ("clarabel", "dual", STOCK_CLARABEL, "dual, stock settings"),
                ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"),
-               ("clp", "dual", None, "dual (default)"), ("clp", "primal", None, "primal")]
+               ("clp", "primal", None, "primal (default)"), ("clp", "dual", None, "dual")]
     for name, points, normals, mu in cases:
         for solver, form, options, label in configs:
             r = hot_path(points, normals, mu, 8, solver, form, options, reps)

@@ -103,7 +103,7 @@ _PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
 _DIRECT_MAX = 60  # above this many torques, prune each contact's sector first (measured crossover)
 
 
-FORMS = ("dual", "primal")
+FORMS = ("primal", "dual")
 # Clarabel settings for these tiny, well-scaled LPs (6 x n*m). Iterative refinement and
 # equilibration cost ~40 % of the solve and are not needed; without them the stopping test at
 # Clarabel's 1e-8 left Q_LP off by up to 8e-6 (relative), so the gap/feasibility tolerances are
@@ -319,12 +319,16 @@ class ForceClosureLP:
 
     Two equivalent programs are offered (``form``):
 
-    * ``"dual"`` (default, fastest): ``max bᵀy  s.t.  Aᵀy <= f`` with ``b = [-z_k; 0]``,
+    * ``"primal"`` (default): (14)-(15) exactly as the paper writes them,
+      ``min fᵀx  s.t.  A x = b, x >= 0``, n·m variables and 6 equalities: the formulation
+      whose interior-point solution the paper compares with ray shooting (Fig. 5).
+    * ``"dual"`` (~30 µs faster per solve at n = 4, m = 8): ``max bᵀy  s.t.  Aᵀy <= f`` with
+      ``b = [-z_k; 0]``,
       6 variables and n·m inequalities. y = 0 is strictly feasible (f > 0), so by LP duality
       the primal (14) is feasible iff this is bounded, with the same optimum Q_LP; x* is read
       from the multipliers of ``Aᵀy <= f``. An unbounded dual is reported as the primal's
-      ``lp_status = "kInfeasibleConstraints"``.
-    * ``"primal"``: (14)-(15) exactly as written, ``min fᵀx  s.t.  A x = b, x >= 0``.
+      ``lp_status = "kInfeasibleConstraints"``. It has the shape of Liu's ray-shooting LP
+      (6 variables, n·m inequalities), so it is not the paper's formulation.
 
     Args:
         n: number of contacts (>= 1).
@@ -333,7 +337,7 @@ class ForceClosureLP:
         solver_options: optional ``{name: value}`` passed to the solver, on top of
             :data:`CLARABEL_OPTIONS` for Clarabel (pass ``{"iterative_refinement_enable":
             True, "equilibrate_enable": True}`` for Clarabel's own defaults).
-        form: ``"dual"`` or ``"primal"``, see above.
+        form: ``"primal"`` or ``"dual"``, see above.
 
     Attributes:
         prog: the ``MathematicalProgram`` that is solved.
@@ -342,7 +346,7 @@ class ForceClosureLP:
     """
 
     def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None, *,
-                 form: str = "dual"):
+                 form: str = "primal"):
         if n < 1 or m < 3:
             raise InputError(f"ForceClosureLP needs n >= 1 and m >= 3, got n={n}, m={m}")
         if form not in FORMS:
@@ -511,7 +515,7 @@ def force_closure(
     solver: str = "clarabel",
     frames=None,
     validate: bool = True,
-    form: str = "dual",
+    form: str = "primal",
 ) -> ForceClosureResult:
     """The paper's FC test (Algorithm 1) with a program cached per (n, m, solver, form).
 
@@ -527,7 +531,7 @@ def force_closure(
         solver: ``"clarabel"`` (default) or ``"clp"``.
         frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
         validate: check the inputs (set False on a hot path with trusted data).
-        form: ``"dual"`` (default) or ``"primal"``, see :class:`ForceClosureLP`.
+        form: ``"primal"`` (default, the paper's LP) or ``"dual"``, see :class:`ForceClosureLP`.
 
     Returns:
         A :class:`ForceClosureResult`.
