@@ -204,24 +204,33 @@ def _horse_table(horse_mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 
 
 def _glass_obstacles(glass_mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """A floor plate and four obstacles around the glass, in the glass file's coordinates.
+    """A tray and four obstacles around the glass (Fig. 11-b), in the glass's file coordinates.
 
-    The glass's foot is 1 mm above the plate; every obstacle stands 0.5 mm above it, so the
-    environment is five separate convex bodies (no decomposition needed). The top, the -x
-    side and the +y side stay open for a hand's approach.
+    The glass's foot stands 1 mm above a 300 × 300 × 10 mm tray; every obstacle stands 0.5 mm
+    above the tray, so the environment is five separate convex bodies (no decomposition). Around
+    the glass, at 120-130 mm from its axis (≥ 62 mm from its rim): two low walls 40 × 140 × 60 mm
+    on the +x and −y sides, a post ⌀40 × 90 mm at 45° and a post ⌀40 × 150 mm (taller than
+    the glass) at 225°. The layout is sized to the open Barrett hand (~0.36 m across, fingertips
+    ~40 mm ahead of the palm, closing fingertips sweeping to ~0.15 m from the axis): a hand from
+    above must pass its fingers between the obstacles, a hand from the side must keep its
+    fingers off the tray and clear of the walls, and nothing reaches the glass from below.
+    Measured on 200 uniform postures (``GraspSimulator.run``): 12 give an FC grasp, against 159
+    for the free glass and 43 for the tray alone (benchmarks/results/table3.md).
     """
-    z0 = glass_mesh.bounds[0, 2] - 0.001
-    plate = trimesh.creation.box(extents=[0.40, 0.40, 0.01])
-    plate.apply_translation([0, 0, z0 - 0.005])
-    bodies = [plate]
-    for (x, y), size in [((0.110, 0.0), (0.04, 0.16, 0.16)), ((0.0, -0.115), (0.12, 0.04, 0.10))]:
-        box = trimesh.creation.box(extents=size)
-        box.apply_translation([x, y, z0 + 0.0005 + size[2] / 2])
-        bodies.append(box)
-    for (x, y), (r, h) in [((0.085, 0.095), (0.022, 0.14)), ((-0.095, -0.090), (0.020, 0.12))]:
-        cyl = trimesh.creation.cylinder(radius=r, height=h, sections=64)
-        cyl.apply_translation([x, y, z0 + 0.0005 + h / 2])
-        bodies.append(cyl)
+    z0 = glass_mesh.bounds[0, 2] - 0.001  # top of the tray
+    tray = trimesh.creation.box(extents=[0.30, 0.30, 0.01])
+    tray.apply_translation([0, 0, z0 - 0.005])
+    bodies = [tray]
+    for angle in (0.0, 1.5 * np.pi):  # walls on +x and -y, long side tangential
+        wall = trimesh.creation.box(extents=[0.04, 0.14, 0.06])
+        wall.apply_transform(_rot([0, 0, 1], angle))
+        wall.apply_translation([0.12 * np.cos(angle), 0.12 * np.sin(angle), z0 + 0.0005 + 0.03])
+        bodies.append(wall)
+    for angle, height in ((0.25 * np.pi, 0.09), (1.25 * np.pi, 0.15)):
+        post = trimesh.creation.cylinder(radius=0.02, height=height, sections=64)
+        post.apply_translation([0.13 * np.cos(angle), 0.13 * np.sin(angle),
+                                z0 + 0.0005 + height / 2])
+        bodies.append(post)
     return trimesh.util.concatenate(bodies)
 
 
