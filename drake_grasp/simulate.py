@@ -410,6 +410,8 @@ class GraspSimulator:
         moving_link = np.array([("_proximal" in n or "_distal" in n) for n in self.link_names])
         self._finger_link_mask = moving_link
         self._static = ~moving_link[self._geom_link]  # per geometry: palm or knuckle
+        self._static_geoms = [int(i) for i in np.flatnonzero(self._static)]
+        self._moving_geoms = [int(i) for i in np.flatnonzero(~self._static)]
         self._finger_geoms = []
         for f in hand.finger_names:
             prox = [i for i, k in enumerate(geom_link) if self.link_names[k] == f"{f}_proximal"]
@@ -436,6 +438,15 @@ class GraspSimulator:
         self._piece_c, self._piece_r = _piece_spheres(obj.pieces)
         env_pieces = [p for env in scene.environment for p in env.pieces]
         self._env_c, self._env_r = _piece_spheres(env_pieces) if env_pieces else (np.zeros((0, 3)), np.zeros(0))
+        # Every anchored piece (object first, then environment), for the per-pair queries.
+        self._fixed_ids = list(scene.object_geometry_ids) + list(scene.environment_geometry_ids)
+        self._n_obj = len(scene.object_geometry_ids)
+        self._fixed_c = np.vstack([self._piece_c, self._env_c])
+        self._fixed_r = np.concatenate([self._piece_r, self._env_r])
+        self._lb = [None] * len(geoms)  # per geometry: its last (P,) lower bounds per piece [m]
+        self._key = np.full((len(geoms), len(self._fixed_ids)), -math.inf)  # see _sphere_gaps
+        self._moved = np.zeros(len(geoms))
+        self._order, self._sorted = [None] * len(geoms), [None] * len(geoms)
         self._planes = [_face_planes(p) for p in obj.pieces]
         self._project = bool(config.project_contacts and not getattr(obj, "is_convex", False))
         if self._project:
@@ -445,6 +456,7 @@ class GraspSimulator:
             self._tri_off = np.einsum("ij,ij->i", self._tri_n, self._tris[:, 0])
             self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
             self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
+            self._grid = _TriangleGrid(self._tri_lo, self._tri_hi, 2.0 * PROJECTION_RADIUS)
 
         slots = hand.position_slots
         self._i_xyz, self._i_prox, self._i_dist = slots["xyz"], slots["proximal"], slots["distal"]
@@ -532,11 +544,80 @@ class GraspSimulator:
                 d_env[h] = dist
         return pairs
 
+    #: Scenes with at most this many pieces are queried pair by pair without sphere pruning.
+    _FEW = 3
+
+    def _sphere_gaps(self, query, hs) -> None:
+        """Per hand geometry h in ``hs`` (current poses): ``self._lb[h]``, the (P,) lower bounds
+        on its distances to the pieces (object, then environment) [m], and the pieces in
+        increasing order of bound with their bounds (``self._order[h]``, ``self._sorted[h]``).
+
+        A bound is the larger of the gap between the bounding spheres and, for a pair queried
+        earlier in this closing, that distance minus how far the link has moved since:
+        ``self._key[h, k]`` holds distance + ``self._moved[h]`` at the query, ``self._moved[h]``
+        [m] the running bound on the link's displacement (see :meth:`close`). Skipped for
+        scenes of at most ``_FEW`` pieces (every pair is queried).
+        """
+        if len(self._fixed_ids) <= self._FEW:
+            return
+        geoms = self._geoms
+        c = np.array([query.GetPoseInWorld(geoms[h]).translation() for h in hs])
+        diff = c[:, None, :] - self._fixed_c
+        rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
+        rows -= self._fixed_r
+        rows -= self._geom_radius[hs][:, None]
+        np.maximum(rows, self._key[hs] - self._moved[hs][:, None], out=rows)
+        order = rows.argsort(axis=1)
+        srt = np.sort(rows, axis=1).tolist()
+        lb, od, sb = self._lb, self._order, self._sorted
+        for j, (h, o) in enumerate(zip(hs, order.tolist())):
+            lb[h], od[h], sb[h] = rows[j], o, srt[j]
+
+    def _distance(self, pair, h: int, need: float) -> float:
+        """Signed distance [m] of hand geometry h to object ∪ environment after
+        :meth:`_sphere_gaps`: exact if below ``need``, else a lower bound ≥ ``need``. Pairs are
+        queried in order of increasing bound until the next bound reaches the best distance
+        so far (no farther piece can be nearer) or ``need``."""
+        ids = self._fixed_ids
+        g = self._geoms[h]
+        if len(ids) <= self._FEW:
+            return min([pair(g, f).distance for f in ids])
+        key, m, best = self._key[h], float(self._moved[h]), math.inf
+        for k, bound in zip(self._order[h], self._sorted[h]):
+            if bound >= best:
+                return best
+            if bound >= need:
+                return bound
+            v = pair(g, ids[k]).distance
+            key[k] = v + m
+            if v < best:
+                best = v
+        return best
+
+    def _pairs_within(self, query, hs, tol: float) -> tuple[list, bool]:
+        """The hand–object signed-distance pairs within ``tol`` of the geometries ``hs`` at their
+        last :meth:`_sphere_gaps`, and whether any of them is within ``tol`` of the environment."""
+        out, env = [], False
+        ids, geoms, n_obj = self._fixed_ids, self._geoms, self._n_obj
+        pair = query.ComputeSignedDistancePairClosestPoints
+        few = len(ids) <= self._FEW
+        for h in hs:
+            g = geoms[h]
+            for k in (range(len(ids)) if few else np.flatnonzero(self._lb[h] <= tol).tolist()):
+                r = pair(g, ids[k])
+                if r.distance <= tol:
+                    if k < n_obj:
+                        out.append(r)
+                    else:
+                        env = True
+        return out, env
+
     def _collect(self, pairs, found: list, static_only: bool) -> None:
         """Appends (link index, distance, p_OC, n_OC) of the hand–object pairs within
         ``contact_tolerance``; only palm/knuckle pairs if ``static_only``."""
         tol = self.config.contact_tolerance
         hand_index, piece_index, static = self._hand_index, self._piece_index, self._static
+        raw = []
         for pair in pairs:
             dist = pair.distance
             if dist > tol:
@@ -555,12 +636,15 @@ class GraspSimulator:
                 p_OC, n_w = pair.p_BCb, -pair.nhat_BA_W
             if static_only and not static[h]:
                 continue
-            if self._project:
-                p, n = self._on_mesh(np.array(p_OC))
-                if p is not None:
-                    found.append((int(self._geom_link[h]), dist, p, n))
-                    continue
-            found.append((int(self._geom_link[h]), dist, np.array(p_OC), self._normal(piece, p_OC, n_w, dist)))
+            raw.append((int(self._geom_link[h]), dist, np.array(p_OC), piece, n_w))
+        if not raw:
+            return
+        on_mesh = self._on_mesh_batch(np.array([r[2] for r in raw])) if self._project else None
+        for i, (k, dist, p_OC, piece, n_w) in enumerate(raw):
+            if on_mesh is not None and on_mesh[0][i] is not None:
+                found.append((k, dist, on_mesh[0][i], on_mesh[1][i]))
+            else:
+                found.append((k, dist, p_OC, self._normal(piece, p_OC, n_w, dist)))
 
     def _contacts(self, found: list) -> tuple[Contact, ...]:
         """Merges near-duplicates per link (keeping the closest) and sorts (module docstring)."""
@@ -592,6 +676,39 @@ class GraspSimulator:
         share = cand[d <= best + 1e-9]
         n = -self._tri_n[share].sum(axis=0)
         return q[int(np.argmin(d))], n / np.linalg.norm(n)
+
+    def _on_mesh_batch(self, points: np.ndarray) -> tuple[list, list]:
+        """:meth:`_on_mesh` for (n, 3) points at once (the same result per point): lists of
+        the nearest points and normals, None where no face lies within PROJECTION_RADIUS."""
+        grid, tri_n, R = self._grid, self._tri_n, PROJECTION_RADIUS
+        cand = [grid.candidates(p) for p in points]
+        counts = np.array([len(c) for c in cand])
+        out_q, out_n = [None] * len(points), [None] * len(points)
+        if not counts.any():
+            return out_q, out_n
+        tri = np.concatenate(cand)
+        owner = np.repeat(np.arange(len(points)), counts)
+        p = points[owner]
+        keep = np.abs(np.einsum("ij,ij->i", tri_n[tri], p) - self._tri_off[tri]) <= R  # the face's plane
+        keep &= np.all((self._tri_lo[tri] <= p) & (p <= self._tri_hi[tri]), axis=1)  # its box
+        tri, owner, p = tri[keep], owner[keep], p[keep]
+        if not len(tri):
+            return out_q, out_n
+        q = _closest_on_triangles(self._tris[tri], p)
+        d = np.sqrt(((q - p) ** 2).sum(axis=1))
+        bounds = np.searchsorted(owner, np.arange(len(points) + 1))
+        for i in range(len(points)):
+            a, b = bounds[i], bounds[i + 1]
+            if a == b:
+                continue
+            di = d[a:b]
+            j = int(di.argmin())
+            best = float(di[j])
+            if best > R:
+                continue
+            n = -tri_n[tri[a:b][di <= best + 1e-9]].sum(axis=0)
+            out_q[i], out_n[i] = q[a + j], n / np.linalg.norm(n)
+        return out_q, out_n
 
     def _normal(self, piece: int, p_OC: np.ndarray, n_witness: np.ndarray, dist: float) -> np.ndarray:
         """Inward unit normal at the witness point p_OC of piece ``piece``."""
@@ -640,15 +757,30 @@ class GraspSimulator:
             return Approach(X, 0.0, True, math.inf, 0)
         if len(self._env_r):
             enter = min(enter, _sphere_sweep(c, self._geom_radius, z, self._env_c, self._env_r)[0])
-        t, tol, D = max(enter, 0.0), cfg.approach_tolerance, cfg.query_distance
+        t, tol = max(enter, 0.0), cfg.approach_tolerance
         half = 0.5 * tol
         i_xyz, q = self._i_xyz, self._q
+        # Bounding-sphere gaps of every (hand geometry, piece) pair along the line, in closed form:
+        # |w + t z|² = |w|² + 2t w·z + t², w = c − C.
+        ids, geoms, P = self._fixed_ids, self._geoms, len(self._fixed_ids)
+        w = c[:, None, :] - self._fixed_c[None, :, :]
+        ww, wz = np.einsum("gpi,gpi->gp", w, w).ravel(), (w @ z).ravel()
+        reach = (self._geom_radius[:, None] + self._fixed_r[None, :]).ravel()
+        pair = query.ComputeSignedDistancePairClosestPoints
+        set_all = self._set_all
         t_lo, t_hi = t, None
         for step in range(1, cfg.max_approach_steps + 1):
             q[i_xyz] = o + t * z
-            self._set_all()
-            self._measure(query, D)
-            gap = min(self._d)
+            set_all()
+            lb = np.sqrt(np.maximum(ww + (2.0 * t) * wz + t * t, 0.0)) - reach
+            order = np.argsort(lb)
+            gap = math.inf  # the exact least distance: pairs nearest sphere first, until a sphere gap exceeds it
+            for k, bound in zip(order.tolist(), lb[order].tolist()):
+                if bound >= gap:
+                    break
+                v = pair(geoms[k // P], ids[k % P]).distance
+                if v < gap:
+                    gap = v
             if gap < -_PENETRATION:  # overshoot (see _PENETRATION): bisect back
                 t_hi = t
                 t = 0.5 * (t_lo + t_hi)
@@ -677,40 +809,69 @@ class GraspSimulator:
         cfg = self.config
         tol = cfg.contact_tolerance
         self._open_positions(np.asarray(X_OH, dtype=float), spread)
-        # The palm and knuckles do not move: their contacts come from one query of the open hand.
+        # The palm and knuckles do not move: their contacts come from the open hand.
         self._set_all()
-        found = []
-        self._collect(self._measure(self._query_all, tol), found, static_only=True)
-        env_contact = any(de <= tol for de, st in zip(self._d_env, self._static) if st)
+        static = self._static_geoms
+        self._key[static] = -math.inf
+        self._sphere_gaps(self._query_all, static)
+        static_pairs, env_contact = self._pairs_within(self._query_all, static, tol)
 
         q, i_prox, i_dist = self._q, self._i_prox, self._i_dist
         prox, dist = [0.0, 0.0, 0.0], [DISTAL_OFFSET] * 3
         state, stops = [_MOVING] * 3, [STEP_LIMIT] * 3
         stop_tol = cfg.approach_tolerance
+        sure = 2.0 * stop_tol  # distances below this are always exact (stop and overshoot tests)
         aim = 0.25 * stop_tol  # each step aims at this gap
-        D0, D_max = cfg.query_distance, max(cfg.query_distance, cfg.max_query_distance)
-        D = D0
         rho = self._rho
         L_p, L_d, L_d3 = rho["proximal"], rho["distal"], DISTAL_RATIO * rho["distal"]
         table, lo_phi, width, last = rho["table_list"], rho["lo"], rho["width"], self._CELLS - 1
         fingers, query = self._finger_geoms, self._query_close
-        steps, pairs = 0, ()
+        pair = query.ComputeSignedDistancePairClosestPoints
+        bounds, distance, set_close = self._sphere_gaps, self._distance, self._set_close
+        steps = 0
         lo, hi = [0.0, 0.0, 0.0], [None, None, None]  # bracket of the active joint (see _PENETRATION)
+        # Displacement bounds of the finger links since the closing began, for the cached lower
+        # bounds (_sphere_gaps): a proximal point moves ≤ ρ_p·|Δθ1|, a distal one ≤
+        # table(min θ2)·|Δθ1| + ρ_d·|Δθ2| (rotation about the proximal axis, then the distal).
+        moved = self._moved
+        moving = self._moving_geoms
+        moved[moving] = 0.0
+        self._key[moving] = -math.inf
+        last_p, last_d = prox[:], dist[:]
         for steps in range(1, cfg.max_close_steps + 1):
             q[i_prox] = prox
             q[i_dist] = dist
-            self._set_close()
-            pairs = self._measure(query, D)
-            d = self._d
-            ranged = False  # some finger's step was limited by the query range
+            set_close()
+            active = []  # the links that moved: proximal and distal of a moving finger, distal after a breakaway
             for i in range(3):
                 s = state[i]
                 if s == _STOPPED:
                     continue
                 gp, gd = fingers[i]
-                dd = d[gd]
+                ap, ad = abs(prox[i] - last_p[i]), abs(dist[i] - last_d[i])
+                if ap or ad:
+                    cell = min(int((min(dist[i], last_d[i]) - lo_phi) / width), last)
+                    moved[gp] += L_p * ap
+                    moved[gd] += table[cell] * ap + L_d * ad
+                    last_p[i], last_d[i] = prox[i], dist[i]
                 if s == _MOVING:
-                    dp = d[gp]
+                    active.append(gp)
+                active.append(gd)
+            bounds(query, active)
+            for i in range(3):
+                s = state[i]
+                if s == _STOPPED:
+                    continue
+                gp, gd = fingers[i]
+                if s == _MOVING:
+                    # Only as exact as the step needs: beyond need_d the joint limit caps the
+                    # step, beyond need_p the distal link limits it (and neither touches).
+                    rest = PROXIMAL_LIMIT - prox[i]
+                    cell = min(int((dist[i] - lo_phi) / width), last)
+                    L_dc = table[cell] + L_d3
+                    dd = distance(pair, gd, max(aim + L_dc * rest, sure) if hi[i] is None else sure)
+                    reach = min((dd - aim) / L_dc, rest) if dd > stop_tol and hi[i] is None else 0.0
+                    dp = distance(pair, gp, max(aim + L_p * reach, sure))
                     if dd < -_PENETRATION or dp < -_PENETRATION:  # overshoot: bisect back
                         hi[i] = prox[i]
                         prox[i] = 0.5 * (lo[i] + hi[i])
@@ -727,12 +888,8 @@ class GraspSimulator:
                         if hi[i] is not None:
                             prox[i] = 0.5 * (lo[i] + hi[i])
                         else:
-                            cell = min(int((dist[i] - lo_phi) / width), last)
-                            L_dc = table[cell] + L_d3
-                            if dp >= D and dd >= D:
-                                ranged = True
                             dtheta = min((dp - aim) / L_p, (dd - aim) / L_dc)
-                            if dtheta >= PROXIMAL_LIMIT - prox[i]:
+                            if dtheta >= rest:
                                 prox[i], dist[i] = PROXIMAL_LIMIT, DISTAL_UPPER_LIMIT
                                 continue
                             prox[i] += dtheta
@@ -740,6 +897,10 @@ class GraspSimulator:
                         continue
                     state[i] = _BREAKAWAY  # proximal blocked: the clutch lets the distal go on
                     lo[i], hi[i] = dist[i], None
+                    # dd above is exact or a lower bound: either gives a safe step below
+                else:
+                    dd = distance(pair, gd, max(aim + L_d * (DISTAL_UPPER_LIMIT - dist[i]), sure)
+                                  if hi[i] is None else sure)
                 if dd < -_PENETRATION:
                     hi[i] = dist[i]
                     dist[i] = 0.5 * (lo[i] + hi[i])
@@ -752,19 +913,18 @@ class GraspSimulator:
                     if hi[i] is not None:
                         dist[i] = 0.5 * (lo[i] + hi[i])
                         continue
-                    if dd >= D:
-                        ranged = True
                     dtheta = (dd - aim) / L_d
                     dist[i] = DISTAL_UPPER_LIMIT if dtheta >= DISTAL_UPPER_LIMIT - dist[i] else dist[i] + dtheta
             if state[0] == _STOPPED and state[1] == _STOPPED and state[2] == _STOPPED:
                 break
-            D = min(2.0 * D, D_max) if ranged else D0
         else:
             log.debug("close: fingers %s still moving after %d steps", state, cfg.max_close_steps)
-        self._collect(pairs, found, static_only=False)
-        env_contact = env_contact or min(self._d_env) <= tol
-        return ClosedHand(np.array(prox), np.array(dist), tuple(stops), self._contacts(found), env_contact,
-                          steps)
+        # every finger link was last measured where it stopped (stopped links do not move)
+        pairs, env_fingers = self._pairs_within(query, moving, tol)
+        found = []
+        self._collect(static_pairs + pairs, found, static_only=False)
+        return ClosedHand(np.array(prox), np.array(dist), tuple(stops), self._contacts(found),
+                          env_contact or env_fingers, steps)
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, X_OH: np.ndarray, posture: HandPosture, contacts, finger_stops, env_contact
@@ -877,6 +1037,49 @@ def _sphere_sweep(c: np.ndarray, rc: np.ndarray, z: np.ndarray, C: np.ndarray, R
     if not ok.any():
         return math.inf, math.inf
     return float(np.maximum(t_in[ok], 0.0).min()), float(t_out[ok].max())
+
+
+class _TriangleGrid:
+    """A uniform grid over boxes (one per triangle): cell -> the boxes that overlap it.
+
+    Args:
+        lo, hi: (T, 3) box corners [m].
+        cell: cell size [m].
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, cell: float):
+        self.origin, self.cell = lo.min(axis=0), float(cell)
+        a = np.floor((lo - self.origin) / cell).astype(np.int64)
+        b = np.floor((hi - self.origin) / cell).astype(np.int64)
+        self.shape = b.max(axis=0) + 1
+        span = b - a + 1
+        count = span.prod(axis=1)
+        tri = np.repeat(np.arange(len(lo)), count)
+        local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        sx, sy = span[tri, 0], span[tri, 1]
+        ijk = a[tri] + np.stack([local % sx, (local // sx) % sy, local // (sx * sy)], axis=1)
+        cid = self._linear(ijk)
+        order = np.argsort(cid, kind="stable")
+        self._tri = tri[order]
+        self._ids, self._start = np.unique(cid[order], return_index=True)
+        self._end = np.append(self._start[1:], len(order))
+        self._empty = np.zeros(0, dtype=np.int64)
+
+    def _linear(self, ijk: np.ndarray) -> np.ndarray:
+        nx, ny = int(self.shape[0]), int(self.shape[1])
+        return ijk[..., 0] + nx * (ijk[..., 1] + ny * ijk[..., 2])
+
+    def candidates(self, p: np.ndarray) -> np.ndarray:
+        """Indices of the boxes that overlap the cell containing point p (a superset of those
+        containing p; empty outside the grid)."""
+        ijk = np.floor((p - self.origin) / self.cell).astype(np.int64)
+        if np.any(ijk < 0) or np.any(ijk >= self.shape):
+            return self._empty
+        cid = int(self._linear(ijk))
+        i = int(np.searchsorted(self._ids, cid))
+        if i == len(self._ids) or self._ids[i] != cid:
+            return self._empty
+        return self._tri[self._start[i]:self._end[i]]
 
 
 def _closest_on_triangles(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
