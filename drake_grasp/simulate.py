@@ -443,10 +443,9 @@ class GraspSimulator:
         self._n_obj = len(scene.object_geometry_ids)
         self._fixed_c = np.vstack([self._piece_c, self._env_c])
         self._fixed_r = np.concatenate([self._piece_r, self._env_r])
-        self._lb = [None] * len(geoms)  # per geometry: its last (P,) lower bounds per piece [m]
-        self._key = np.full((len(geoms), len(self._fixed_ids)), -math.inf)  # see _sphere_gaps
+        self._key = np.full((len(geoms), len(self._fixed_ids)), -math.inf)  # see _distance
         self._moved = np.zeros(len(geoms))
-        self._order, self._sorted = [None] * len(geoms), [None] * len(geoms)
+        self._all_geoms = list(range(len(geoms)))
         self._planes = [_face_planes(p) for p in obj.pieces]
         self._project = bool(config.project_contacts and not getattr(obj, "is_convex", False))
         if self._project:
@@ -548,16 +547,10 @@ class GraspSimulator:
     _FEW = 3
 
     def _sphere_gaps(self, query, hs) -> None:
-        """Per hand geometry h in ``hs`` (current poses): ``self._lb[h]``, the (P,) lower bounds
-        on its distances to the pieces (object, then environment) [m], and the pieces in
-        increasing order of bound with their bounds (``self._order[h]``, ``self._sorted[h]``).
-
-        A bound is the larger of the gap between the bounding spheres and, for a pair queried
-        earlier in this closing, that distance minus how far the link has moved since:
-        ``self._key[h, k]`` holds distance + ``self._moved[h]`` at the query, ``self._moved[h]``
-        [m] the running bound on the link's displacement (see :meth:`close`). Skipped for
-        scenes of at most ``_FEW`` pieces (every pair is queried).
-        """
+        """Sets ``self._key[h]`` to the (P,) gaps between the bounding spheres of hand geometry
+        h (current pose in ``query``) and of each piece (object, then environment), and
+        ``self._moved[h]`` to 0, for h in ``hs`` [m]; see :meth:`_distance`. Skipped for scenes
+        of at most ``_FEW`` pieces (every pair is queried)."""
         if len(self._fixed_ids) <= self._FEW:
             return
         geoms = self._geoms
@@ -566,24 +559,28 @@ class GraspSimulator:
         rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
         rows -= self._fixed_r
         rows -= self._geom_radius[hs][:, None]
-        np.maximum(rows, self._key[hs] - self._moved[hs][:, None], out=rows)
-        order = rows.argsort(axis=1)
-        srt = np.sort(rows, axis=1).tolist()
-        lb, od, sb = self._lb, self._order, self._sorted
-        for j, (h, o) in enumerate(zip(hs, order.tolist())):
-            lb[h], od[h], sb[h] = rows[j], o, srt[j]
+        self._key[hs] = rows
+        self._moved[hs] = 0.0
 
     def _distance(self, pair, h: int, need: float) -> float:
-        """Signed distance [m] of hand geometry h to object ∪ environment after
-        :meth:`_sphere_gaps`: exact if below ``need``, else a lower bound ≥ ``need``. Pairs are
-        queried in order of increasing bound until the next bound reaches the best distance
-        so far (no farther piece can be nearer) or ``need``."""
+        """Signed distance [m] of hand geometry h to object ∪ environment: exact if below
+        ``need``, else a lower bound ≥ ``need``.
+
+        Lower bounds per piece k are cached: ``self._key[h, k] − self._moved[h]``, where the key
+        is a bounding-sphere gap (:meth:`_sphere_gaps`) or a queried distance, plus the link's
+        displacement bound ``self._moved[h]`` [m] at that time (a link point that moved by ≤ δ
+        is ≤ δ nearer to anything). Pairs are queried in order of increasing bound until the
+        next bound reaches the best distance so far (no farther piece can be nearer) or
+        ``need``; each query refreshes its key.
+        """
         ids = self._fixed_ids
         g = self._geoms[h]
         if len(ids) <= self._FEW:
             return min([pair(g, f).distance for f in ids])
         key, m, best = self._key[h], float(self._moved[h]), math.inf
-        for k, bound in zip(self._order[h], self._sorted[h]):
+        bounds = key.tolist()
+        for k in key.argsort().tolist():
+            bound = bounds[k] - m
             if bound >= best:
                 return best
             if bound >= need:
@@ -595,15 +592,16 @@ class GraspSimulator:
         return best
 
     def _pairs_within(self, query, hs, tol: float) -> tuple[list, bool]:
-        """The hand–object signed-distance pairs within ``tol`` of the geometries ``hs`` at their
-        last :meth:`_sphere_gaps`, and whether any of them is within ``tol`` of the environment."""
+        """The hand–object signed-distance pairs within ``tol`` of the geometries ``hs`` (pieces
+        pruned by the cached lower bounds of :meth:`_distance`), and whether any of them is
+        within ``tol`` of the environment."""
         out, env = [], False
         ids, geoms, n_obj = self._fixed_ids, self._geoms, self._n_obj
         pair = query.ComputeSignedDistancePairClosestPoints
         few = len(ids) <= self._FEW
         for h in hs:
             g = geoms[h]
-            for k in (range(len(ids)) if few else np.flatnonzero(self._lb[h] <= tol).tolist()):
+            for k in (range(len(ids)) if few else np.flatnonzero(self._key[h] <= tol + self._moved[h]).tolist()):
                 r = pair(g, ids[k])
                 if r.distance <= tol:
                     if k < n_obj:
@@ -812,8 +810,7 @@ class GraspSimulator:
         # The palm and knuckles do not move: their contacts come from the open hand.
         self._set_all()
         static = self._static_geoms
-        self._key[static] = -math.inf
-        self._sphere_gaps(self._query_all, static)
+        self._sphere_gaps(self._query_all, self._all_geoms)  # the open hand = the first closing step
         static_pairs, env_contact = self._pairs_within(self._query_all, static, tol)
 
         q, i_prox, i_dist = self._q, self._i_prox, self._i_dist
@@ -827,22 +824,19 @@ class GraspSimulator:
         table, lo_phi, width, last = rho["table_list"], rho["lo"], rho["width"], self._CELLS - 1
         fingers, query = self._finger_geoms, self._query_close
         pair = query.ComputeSignedDistancePairClosestPoints
-        bounds, distance, set_close = self._sphere_gaps, self._distance, self._set_close
+        distance, set_close = self._distance, self._set_close
         steps = 0
         lo, hi = [0.0, 0.0, 0.0], [None, None, None]  # bracket of the active joint (see _PENETRATION)
         # Displacement bounds of the finger links since the closing began, for the cached lower
-        # bounds (_sphere_gaps): a proximal point moves ≤ ρ_p·|Δθ1|, a distal one ≤
+        # bounds (_distance): a proximal point moves ≤ ρ_p·|Δθ1|, a distal one ≤
         # table(min θ2)·|Δθ1| + ρ_d·|Δθ2| (rotation about the proximal axis, then the distal).
         moved = self._moved
         moving = self._moving_geoms
-        moved[moving] = 0.0
-        self._key[moving] = -math.inf
         last_p, last_d = prox[:], dist[:]
         for steps in range(1, cfg.max_close_steps + 1):
             q[i_prox] = prox
             q[i_dist] = dist
             set_close()
-            active = []  # the links that moved: proximal and distal of a moving finger, distal after a breakaway
             for i in range(3):
                 s = state[i]
                 if s == _STOPPED:
@@ -854,15 +848,6 @@ class GraspSimulator:
                     moved[gp] += L_p * ap
                     moved[gd] += table[cell] * ap + L_d * ad
                     last_p[i], last_d[i] = prox[i], dist[i]
-                if s == _MOVING:
-                    active.append(gp)
-                active.append(gd)
-            bounds(query, active)
-            for i in range(3):
-                s = state[i]
-                if s == _STOPPED:
-                    continue
-                gp, gd = fingers[i]
                 if s == _MOVING:
                     # Only as exact as the step needs: beyond need_d the joint limit caps the
                     # step, beyond need_p the distal link limits it (and neither touches).
