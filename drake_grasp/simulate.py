@@ -112,6 +112,13 @@ _ON_FACE = 1e-6  # [m] a witness point this close to a face plane lies on it
 #: the polyhedron; cf. flexible-collision-library/fcl#508), which breaks the Lipschitz
 #: argument. The joint is then bisected between the last clear value and the penetrating one.
 _PENETRATION = 1e-6
+#: Trial steps (see GraspSimulator.close): 2(d − aim)/(L(1 + rate + _SLACK)), taken when that
+#: is more than _BOLDER times the conservative step.
+_SLACK, _BOLDER = 0.1, 1.05
+#: Distances above 2·approach_tolerance may be this fraction short (GraspSimulator._distance).
+_RELATIVE = 0.0
+#: [m] after a link moved this far since its last bounding-sphere gaps, _distance refreshes them.
+_REFRESH = 0.01
 #: [m] contacts on a piece are projected onto mesh faces at most this far away.
 PROJECTION_RADIUS = 0.005
 
@@ -446,6 +453,9 @@ class GraspSimulator:
         self._key = np.full((len(geoms), len(self._fixed_ids)), -math.inf)  # see _distance
         self._moved = np.zeros(len(geoms))
         self._all_geoms = list(range(len(geoms)))
+        self._refreshed = np.zeros(len(geoms))  # _moved at the last sphere gaps
+        self._pose_close = self._query_close.GetPoseInWorld
+        self._sure = 2.0 * config.approach_tolerance  # [m] distances below are always exact
         self._planes = [_face_planes(p) for p in obj.pieces]
         self._project = bool(config.project_contacts and not getattr(obj, "is_convex", False))
         if self._project:
@@ -544,7 +554,7 @@ class GraspSimulator:
         return pairs
 
     #: Scenes with at most this many pieces are queried pair by pair without sphere pruning.
-    _FEW = 3
+    _FEW = 1
 
     def _sphere_gaps(self, query, hs) -> None:
         """Sets ``self._key[h]`` to the (P,) gaps between the bounding spheres of hand geometry
@@ -561,6 +571,7 @@ class GraspSimulator:
         rows -= self._geom_radius[hs][:, None]
         self._key[hs] = rows
         self._moved[hs] = 0.0
+        self._refreshed[hs] = 0.0
 
     def _distance(self, pair, h: int, need: float) -> float:
         """Signed distance [m] of hand geometry h to object ∪ environment: exact if below
@@ -571,24 +582,35 @@ class GraspSimulator:
         displacement bound ``self._moved[h]`` [m] at that time (a link point that moved by ≤ δ
         is ≤ δ nearer to anything). Pairs are queried in order of increasing bound until the
         next bound reaches the best distance so far (no farther piece can be nearer) or
-        ``need``; each query refreshes its key.
+        ``need``; each query refreshes its key. Above ``self._sure`` (2·approach_tolerance) it
+        also stops once the next bound is within the fraction ``_RELATIVE`` of the way from the
+        best distance down to ``self._sure`` (a lower bound that much short costs a slightly
+        shorter step, not exactness near contact: any value ≤ ``self._sure`` is exact).
         """
         ids = self._fixed_ids
         g = self._geoms[h]
         if len(ids) <= self._FEW:
             return min([pair(g, f).distance for f in ids])
-        key, m, best = self._key[h], float(self._moved[h]), math.inf
-        bounds = key.tolist()
+        key, m, best, enough = self._key[h], float(self._moved[h]), math.inf, math.inf
+        if m - self._refreshed[h] > _REFRESH:  # the cached bounds have decayed: add sphere gaps now
+            diff = self._fixed_c - self._pose_close(g).translation()
+            gaps = np.sqrt(np.einsum("pi,pi->p", diff, diff))
+            gaps += m - self._geom_radius[h]
+            gaps -= self._fixed_r
+            np.maximum(key, gaps, out=key)
+            self._refreshed[h] = m
+        bounds, sure, rel = key.tolist(), self._sure, _RELATIVE
         for k in key.argsort().tolist():
             bound = bounds[k] - m
-            if bound >= best:
-                return best
+            if bound >= enough:
+                return bound if bound < best else best
             if bound >= need:
                 return bound
             v = pair(g, ids[k]).distance
             key[k] = v + m
             if v < best:
                 best = v
+                enough = best - rel * (best - sure) if best > sure else best
         return best
 
     def _pairs_within(self, query, hs, tol: float) -> tuple[list, bool]:
@@ -833,6 +855,10 @@ class GraspSimulator:
         moved = self._moved
         moving = self._moving_geoms
         last_p, last_d = prox[:], dist[:]
+        # Trial steps: the last accepted (certified) θ1 with its gaps and distal bound, the
+        # observed closing rates of the gaps (fractions of L), whether θ1 is now a trial.
+        acc_t, acc_p, acc_d, acc_L = [None] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3
+        rate_p, rate_d, trial = [None] * 3, [None] * 3, [False] * 3
         for steps in range(1, cfg.max_close_steps + 1):
             q[i_prox] = prox
             q[i_dist] = dist
@@ -850,18 +876,43 @@ class GraspSimulator:
                     last_p[i], last_d[i] = prox[i], dist[i]
                 if s == _MOVING:
                     # Only as exact as the step needs: beyond need_d the joint limit caps the
-                    # step, beyond need_p the distal link limits it (and neither touches).
+                    # step, beyond need_p the distal link limits it (and neither touches);
+                    # after a trial step, also beyond what its certificate needs.
                     rest = PROXIMAL_LIMIT - prox[i]
                     cell = min(int((dist[i] - lo_phi) / width), last)
                     L_dc = table[cell] + L_d3
-                    dd = distance(pair, gd, max(aim + L_dc * rest, sure) if hi[i] is None else sure)
-                    reach = min((dd - aim) / L_dc, rest) if dd > stop_tol and hi[i] is None else 0.0
-                    dp = distance(pair, gp, max(aim + L_p * reach, sure))
+                    free = hi[i] is None
+                    need_d = max(aim + L_dc * rest, sure) if free else sure
+                    if trial[i]:
+                        span = prox[i] - acc_t[i]
+                        need_d = max(need_d, acc_L[i] * span - acc_d[i] + 2.0 * aim)
+                    dd = distance(pair, gd, need_d)
+                    reach = min(2.0 * (dd - aim) / L_dc, rest) if dd > stop_tol and free else 0.0
+                    need_p = max(aim + L_p * reach, sure)
+                    if trial[i]:
+                        need_p = max(need_p, L_p * span - acc_p[i] + 2.0 * aim)
+                    dp = distance(pair, gp, need_p)
+                    if trial[i]:
+                        # Certificate of the trial step (module docstring): both links stayed
+                        # at least min(aim, final gap) clear; else redo it conservatively.
+                        trial[i] = False
+                        if not (dd >= 0.0 and dp >= 0.0
+                                and acc_d[i] + dd - acc_L[i] * span >= 2.0 * min(aim, dd)
+                                and acc_p[i] + dp - L_p * span >= 2.0 * min(aim, dp)):
+                            prox[i] = acc_t[i] + min((acc_p[i] - aim) / L_p, (acc_d[i] - aim) / acc_L[i])
+                            dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
+                            rate_p[i] = rate_d[i] = 1.0
+                            continue
                     if dd < -_PENETRATION or dp < -_PENETRATION:  # overshoot: bisect back
                         hi[i] = prox[i]
                         prox[i] = 0.5 * (lo[i] + hi[i])
                         dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
                         continue
+                    if acc_t[i] is not None and prox[i] > acc_t[i]:  # how fast the gaps closed
+                        span = prox[i] - acc_t[i]
+                        rate_d[i] = min(max((acc_d[i] - dd) / (acc_L[i] * span), 0.0), 1.0)
+                        rate_p[i] = min(max((acc_p[i] - dp) / (L_p * span), 0.0), 1.0)
+                    acc_t[i], acc_p[i], acc_d[i], acc_L[i] = prox[i], dp, dd, L_dc
                     if dd <= stop_tol:
                         state[i], stops[i] = _STOPPED, DISTAL_CONTACT
                         continue
@@ -870,10 +921,15 @@ class GraspSimulator:
                             state[i], stops[i] = _STOPPED, PROXIMAL_LIMIT_STOP
                             continue
                         lo[i] = prox[i]
-                        if hi[i] is not None:
+                        if not free:
                             prox[i] = 0.5 * (lo[i] + hi[i])
                         else:
                             dtheta = min((dp - aim) / L_p, (dd - aim) / L_dc)
+                            if rate_d[i] is not None:  # a trial step, if it promises more
+                                bold = min(2.0 * (dd - aim) / (L_dc * (1.0 + rate_d[i] + _SLACK)),
+                                           2.0 * (dp - aim) / (L_p * (1.0 + rate_p[i] + _SLACK)))
+                                if bold > _BOLDER * dtheta:
+                                    dtheta, trial[i] = bold, True
                             if dtheta >= rest:
                                 prox[i], dist[i] = PROXIMAL_LIMIT, DISTAL_UPPER_LIMIT
                                 continue
