@@ -108,6 +108,10 @@ def rate(scene_name: str, count: int, seed: int, config: SimulationConfig) -> di
             query.fn = self.inner.ComputeSignedDistancePairwiseClosestPoints
             return query(max_distance)
 
+        def ComputeSignedDistancePairClosestPoints(self, id_A, id_B):
+            query.fn = self.inner.ComputeSignedDistancePairClosestPoints
+            return query(id_A, id_B)
+
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
@@ -281,7 +285,7 @@ def main(argv=None) -> int:
              "cores are shared with other jobs, so rates are noisy (±20 %).",
              f"SimulationConfig defaults (μ = {config.mu}, m = {config.edges}, d_back = {config.d_back * 1e3:g} mm, "
              f"tolerance {config.approach_tolerance * 1e3:g} mm, contacts within {config.contact_tolerance * 1e3:g} mm, "
-             f"queries to {config.query_distance * 1e3:g} mm, LP solver {config.solver}); uniform x_sp in the "
+             f"single-pair distance queries, LP solver {config.solver}); uniform x_sp in the "
              "eq. 21 box, seeded.",
              "",
              "A *tested grasp* is a closed hand with ≥ 3 contacts and no environment contact, evaluated "
@@ -290,7 +294,7 @@ def main(argv=None) -> int:
              "Table 3 tested grasps / time (GraspIt!, 1.7 GHz Pentium-M).",
              "",
              "| scene | tested | FC | closings | missed | collided | tested/s | paper tested/s | ratio "
-             "| queries / tested | µs / query | µs / LP | time in queries | in LP | in Python |",
+             "| pair queries / tested | µs / query | µs / LP | time in queries | in LP | in Python |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rates = []
     for name in args.scenes:

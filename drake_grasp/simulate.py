@@ -29,12 +29,27 @@ with the proximal link and by a further dθ/3 about its own axis (eq. 23), moves
 distances, and the distal bound is tabulated over the distal angle (the curled finger is
 slower). Each step aims at a gap below the tolerance (``d − tol/2`` approaching, ``d − tol/4``
 closing), so steps converge geometrically into [0, tol] and never land on the exact touching
-configuration (where the normal is undefined). One SceneGraph query
-(``ComputeSignedDistancePairwiseClosestPoints``) per step gives every hand geometry's distance
-at once; a geometry with no pair in range is at least that range away. While closing, the
-range starts at ``query_distance`` and doubles (to ``max_query_distance``) while a finger is
-out of range. Closing queries run in a second diagram context in which the palm and knuckles
-(which do not move) are filtered out; their contacts come from one query of the open hand.
+configuration (where the normal is undefined).
+
+**Trial steps, certified.** Conservative steps crawl when a link slides along the surface
+(its gap closes at a small fraction of L). A finger that closed its gaps at the rate r·L on
+its last step therefore tries the longer step Δ = 2(d − aim)/(L(1 + r + slack)), per link. The
+distance is L-Lipschitz in θ, so with gaps d1 at the start and d2 at the end of a step Δ,
+every configuration in between is at least (d1 + d2 − LΔ)/2 clear; a trial is accepted only if
+that is ≥ min(aim, d2) for both links (no tunnelling, no unnoticed touch), otherwise it is
+redone as the conservative step from its start.
+
+**Queries.** Every distance is a single-pair SceneGraph query
+(``ComputeSignedDistancePairClosestPoints``, ~1.5-4 µs), not the all-pairs broadphase (which
+costs 5-70 µs per call on the decomposed objects even when nothing is in range). Per finger
+link and piece a lower bound is cached: the bounding-sphere gap at the open hand, or a
+distance queried earlier in the closing, minus the link's displacement bound since (a link
+point that moved by ≤ δ is ≤ δ nearer to anything); pieces are queried nearest bound first
+until the next bound exceeds the best distance, and a link's distance is only as exact as
+its step needs (e.g. not the proximal link's when the distal one limits the step; always
+exact below 2·tol). The approach orders all (hand geometry, piece) pairs by the
+bounding-sphere gap along its line, in closed form. Closing queries run in a second diagram
+context; the palm and knuckles (which do not move) are queried once, at the open hand.
 
 **Overshoot guard.** FCL's GJK can overestimate a Box–Convex distance by millimetres (seen:
 3.9 mm reported, 1.0 mm exact, against an independent QP), which voids the Lipschitz
@@ -117,8 +132,8 @@ _PENETRATION = 1e-6
 _SLACK, _BOLDER = 0.1, 1.05
 #: Distances above 2·approach_tolerance may be this fraction short (GraspSimulator._distance).
 _RELATIVE = 0.0
-#: [m] after a link moved this far since its last bounding-sphere gaps, _distance refreshes them.
-_REFRESH = 0.01
+#: After this many pair queries for one link, _distance tightens the bounds by bounding spheres.
+_REFRESH = 2
 #: [m] contacts on a piece are projected onto mesh faces at most this far away.
 PROJECTION_RADIUS = 0.005
 
@@ -140,11 +155,8 @@ class SimulationConfig:
         merge_distance: contacts of one link closer than this are merged [m] (2 mm).
         max_backoffs: at most this many back-offs after the first closing (60: the fingers
             reach ~0.15 m ahead of the palm, 30 back-offs of 5 mm).
-        query_distance: max_distance of the per-step SceneGraph queries [m] (20 mm): larger
-            means fewer but costlier steps.
-        max_query_distance: while closing, the range doubles after a step in which no moving
-            link was within range, up to this [m] (80 mm), and drops back to
-            ``query_distance`` as soon as one is.
+        query_distance, max_query_distance: unused since the simulation queries single
+            pairs (module docstring, "Queries"); kept (and validated) so existing configs load.
         max_approach_steps, max_close_steps: safety caps on conservative-advancement steps.
         loop: "fingers_reach" (default) or "paper" (Algorithm 2's "while n > 2"); see the
             module docstring.
@@ -582,7 +594,8 @@ class GraspSimulator:
         displacement bound ``self._moved[h]`` [m] at that time (a link point that moved by ≤ δ
         is ≤ δ nearer to anything). Pairs are queried in order of increasing bound until the
         next bound reaches the best distance so far (no farther piece can be nearer) or
-        ``need``; each query refreshes its key. Above ``self._sure`` (2·approach_tolerance) it
+        ``need``; each query refreshes its key. After ``_REFRESH`` queries, if the link moved since
+        the last time, every key is raised to the current bounding-sphere gap. Above ``self._sure`` (2·approach_tolerance) it
         also stops once the next bound is within the fraction ``_RELATIVE`` of the way from the
         best distance down to ``self._sure`` (a lower bound that much short costs a slightly
         shorter step, not exactness near contact: any value ≤ ``self._sure`` is exact).
@@ -592,26 +605,33 @@ class GraspSimulator:
         if len(ids) <= self._FEW:
             return min([pair(g, f).distance for f in ids])
         key, m, best, enough = self._key[h], float(self._moved[h]), math.inf, math.inf
-        if m - self._refreshed[h] > _REFRESH:  # the cached bounds have decayed: add sphere gaps now
+        sure, rel = self._sure, _RELATIVE
+        refresh = m > self._refreshed[h]  # sphere gaps would be tighter than the decayed bounds
+        while True:
+            bounds, queried = key.tolist(), 0
+            for k in key.argsort().tolist():
+                bound = bounds[k] - m
+                if bound >= enough:
+                    return bound if bound < best else best
+                if bound >= need:
+                    return bound
+                if queried == _REFRESH and refresh:
+                    break
+                v = pair(g, ids[k]).distance
+                key[k] = v + m
+                queried += 1
+                if v < best:
+                    best = v
+                    enough = best - rel * (best - sure) if best > sure else best
+            else:
+                return best
+            # many candidates: tighten every piece's bound by its bounding-sphere gap now
             diff = self._fixed_c - self._pose_close(g).translation()
             gaps = np.sqrt(np.einsum("pi,pi->p", diff, diff))
             gaps += m - self._geom_radius[h]
             gaps -= self._fixed_r
             np.maximum(key, gaps, out=key)
-            self._refreshed[h] = m
-        bounds, sure, rel = key.tolist(), self._sure, _RELATIVE
-        for k in key.argsort().tolist():
-            bound = bounds[k] - m
-            if bound >= enough:
-                return bound if bound < best else best
-            if bound >= need:
-                return bound
-            v = pair(g, ids[k]).distance
-            key[k] = v + m
-            if v < best:
-                best = v
-                enough = best - rel * (best - sure) if best > sure else best
-        return best
+            self._refreshed[h], refresh = m, False
 
     def _pairs_within(self, query, hs, tol: float) -> tuple[list, bool]:
         """The hand–object signed-distance pairs within ``tol`` of the geometries ``hs`` (pieces
@@ -899,8 +919,12 @@ class GraspSimulator:
                         if not (dd >= 0.0 and dp >= 0.0
                                 and acc_d[i] + dd - acc_L[i] * span >= 2.0 * min(aim, dd)
                                 and acc_p[i] + dp - L_p * span >= 2.0 * min(aim, dp)):
-                            prox[i] = acc_t[i] + min((acc_p[i] - aim) / L_p, (acc_d[i] - aim) / acc_L[i])
-                            dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
+                            step = min((acc_p[i] - aim) / L_p, (acc_d[i] - aim) / acc_L[i])
+                            if step >= PROXIMAL_LIMIT - acc_t[i]:
+                                prox[i], dist[i] = PROXIMAL_LIMIT, DISTAL_UPPER_LIMIT
+                            else:
+                                prox[i] = acc_t[i] + step
+                                dist[i] = DISTAL_RATIO * prox[i] + DISTAL_OFFSET
                             rate_p[i] = rate_d[i] = 1.0
                             continue
                     if dd < -_PENETRATION or dp < -_PENETRATION:  # overshoot: bisect back
