@@ -463,3 +463,45 @@ def test_sweep_contacts_on_the_true_mesh(name):
                 if np.all(bary > 1e-3) and distance_to_segments(q, edges) > 3e-3:
                     assert angle_deg(c.n_OC, -mesh.face_normals[f]) <= 10.0, (name, c)
     assert contacts > 0
+
+
+# ------------------------------------------------------------------------------ pruned queries
+
+
+@pytest.fixture(scope="module")
+def mug_sim():
+    obj, env = load_scene("mug")
+    return GraspSimulator(GraspScene(obj, environment=env), CFG)
+
+
+def test_pruned_closing_on_many_pieces_agrees_with_exact_distances(mug_sim):
+    """The mug's 27 overlapping pieces exercise the cached bounds, the lazy sphere gaps and the
+    trial steps: every stop reason must match the exact per-link distances of the scene (all
+    pieces, no pruning), no link may penetrate, and the links with contacts must be exactly
+    the links that the all-pairs query finds within contact_tolerance."""
+    sim, scene = mug_sim, mug_sim.scene
+    lower, upper = posture_bounds(scene.obj.radius)
+    rng = np.random.default_rng(8)
+    fingers_checked = 0
+    for x in lower + rng.random((10, 7)) * (upper - lower):
+        app = sim.approach(palm_pose(x, sim.rho_h), x[2])
+        if app.missed:
+            continue
+        closed = sim.close(app.X_OH, x[2])
+        dist = link_distances(sim, app.X_OH, closed, x[2])
+        assert min(dist.values()) >= -1e-6
+        for i, stop in enumerate(closed.finger_stops):
+            fingers_checked += 1
+            dp, dd = dist[f"finger{i + 1}_proximal"], dist[f"finger{i + 1}_distal"]
+            if stop == "distal_contact":
+                assert dd <= TOL and dp > TOL
+            elif stop == "breakaway_contact":
+                assert dp <= TOL + 1e-9 and dd <= TOL
+            elif stop == "breakaway_limit":
+                assert dp <= TOL + 1e-9 and dd > TOL and closed.distal[i] == DISTAL_UPPER_LIMIT
+            else:
+                assert stop == "limit" and dp > TOL and dd > TOL
+        near = {d.link_name for d in scene.hand_object_signed_distances(CFG.contact_tolerance)
+                if d.distance <= CFG.contact_tolerance}
+        assert {c.link for c in closed.contacts} == near
+    assert fingers_checked >= 15
