@@ -40,8 +40,9 @@ exp(-(E_i - E) / (K T)) (the "biased die"); ``iters_per_temperature`` is then un
 **Differences from GSL.**
 
 - Costs may be +∞ (for the planner: no force-closure grasp). Metropolis with ΔE = ∞ - ∞ is
-  taken as ΔE = 0 (an equal-cost move, always accepted), so the search random-walks through the
-  infeasible region until it finds a finite cost; GSL would compute exp(NaN) and stay put.
+  taken as ΔE = 0 (an equal-cost move, always accepted), so the search moves on through the
+  infeasible region (by default with uniform proposals, see below) until it finds a finite
+  cost; GSL would compute exp(NaN) and stay put.
   A finite → ∞ move is never accepted, ∞ → finite always.
 - The best point is replaced only by a strictly lower cost (GSL replaces on ties); the first
   best seen is kept.
@@ -52,8 +53,46 @@ exp(-(E_i - E) / (K T)) (the "biased die"); ``iters_per_temperature`` is then un
 
 **Neighbours** (GSL's user-supplied ``take_step``): every coordinate moves by a uniform step in
 ±``step_size`` × (upper - lower); periodic coordinates wrap around, the others are reflected at
-the bounds, so every proposal is inside the box. The initial point, if not given, is uniform
-in the box.
+the bounds, so every proposal is inside the box. GSL's own example ``take_step`` draws
+uniformly in ±STEP_SIZE in the variable's units; x_sp mixes radians (ranges π, 2π) and metres
+(ρs ≤ r ≈ 0.03-0.15 m), so one absolute step cannot suit both: we scale by each range.
+**While the current cost is +∞** (no finite cost seen yet: a finite → ∞ move is never
+accepted, so this is only the start of a run) the step is ``infeasible_step_size`` instead,
+by default 1.0: x + U(-w, w), wrapped or reflected, is then *exactly* uniform in the box
+whatever x (the interval covers one period 2w of the reflection fold), so the search draws
+independent uniform postures until one is finite and starts the annealing there. Each of
+those draws is an ordinary evaluation, counted in ``evaluations`` and in the level's
+moves: the budget (1 + 70 × 5) is unchanged. ``infeasible_step_size = step_size`` gives the
+plain random walk through the infeasible region. The initial point, if not given, is
+uniform in the box.
+
+**Choice of T_INITIAL, STEP_SIZE and the infeasible step** (the paper gives none of them;
+``python benchmarks/table3.py --study``, results in ``benchmarks/results/table3.md``):
+five scenes (cube, mug, plane, horse on table, glass with obstacles) × seeds 0-2, 351
+evaluations per run. Median best Q_LP over the seeds:
+
+====================================  =====  =====  =====  =====  =====  ==============
+T_INITIAL, STEP_SIZE, step while ∞    cube   mug    plane  horse  glass  mean rank Q_LP
+====================================  =====  =====  =====  =====  =====  ==============
+0.1, 0.1, 0.1 (GSL's plain walk)      0.732  0.718  0.727  0.769  0.746  3.2
+0.1, 0.1, 1.0 (**the defaults**)      0.732  0.718  0.730  0.742  0.779  3.9
+0.02, 0.1, 1.0                        0.724  0.714  0.739  0.781  0.754  3.5
+0.5, 0.1, 1.0                         0.733  0.716  0.730  0.765  0.767  3.2
+0.1, 0.05, 1.0                        0.724  0.716  0.781  0.751  0.773  3.3
+0.1, 0.25, 1.0                        0.734  0.712  0.746  0.775  0.800  3.9
+====================================  =====  =====  =====  =====  =====  ==============
+
+(mean rank among the six per scene and seed; 3.5 is what pure noise gives). No setting of
+T_INITIAL or STEP_SIZE is better beyond the seed-to-seed spread (e.g. plane 0.72-0.94 for one
+setting), for Q_LP or for r_ball, so both stay at 0.1. At these temperatures the walk among
+FC grasps (Q_LP differences of ~0.01-0.05 against K T ≈ 0.05-0.1) accepts most uphill
+moves; the search is close to a local random search around the first feasible region.
+The step while infeasible matters only where the start is infeasible, and there it matters a
+lot: on the original, over-constrained glass-with-obstacles scene (the issue-5 mesh; most
+approaches stopped on the environment) the plain walk found no FC grasp on seed 0 and best Q_LPs of
+0.994 and 1.027 on seeds 1 and 2, while uniform proposals while infeasible found FC
+grasps on all three seeds (Q_LP 0.833 / 0.786 / 0.757, median 0.786), at the same 351
+evaluations. Hence ``infeasible_step_size = 1.0``.
 """
 
 from __future__ import annotations
@@ -80,9 +119,13 @@ class AnnealingParams:
         damping: MU_T, T is divided by it after each level (Table 2: 1.01).
         boltzmann: K in exp(-ΔE / (K T)) (Table 2: 1.0).
         initial_temperature: T_INITIAL [cost units]; not in the paper. 0.1 accepts a Q_LP
-            increase of 0.1 (a typical gap between acceptable grasps, Table 3) with p ≈ 0.37.
+            increase of 0.1 (a typical gap between acceptable grasps, Table 3) with p ≈ 0.37;
+            0.02 and 0.5 did no better (module docstring).
         step_size: STEP_SIZE, the largest step as a fraction of each coordinate's range; not in
-            the paper.
+            the paper; 0.05 and 0.25 did no better (module docstring).
+        infeasible_step_size: the step used instead while the current cost is +inf (no finite
+            cost seen yet); 1.0 makes those proposals exactly uniform in the box (see
+            :func:`propose`), ``step_size`` gives GSL's plain walk. Not in the paper.
         variant: "solve" (``gsl_siman_solve``, the paper's) or "many" (``gsl_siman_solve_many``).
     """
 
@@ -93,6 +136,7 @@ class AnnealingParams:
     boltzmann: float = 1.0
     initial_temperature: float = 0.1
     step_size: float = 0.1
+    infeasible_step_size: float = 1.0
     variant: str = "solve"
 
     def validate(self) -> None:
@@ -105,7 +149,7 @@ class AnnealingParams:
             raise InputError(f"tries_per_step must be ≥ 2 with variant='many', "
                              f"got {self.tries_per_step!r}")
         for name, low in (("damping", 1.0), ("boltzmann", 0.0), ("initial_temperature", 0.0),
-                          ("step_size", 0.0)):
+                          ("step_size", 0.0), ("infeasible_step_size", 0.0)):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= low:
                 raise InputError(f"{name} must be a finite number > {low:g}, got {value!r}")
@@ -227,6 +271,9 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
     stopped = False
     level, temperature, accepted = 0, params.initial_temperature, 0
 
+    def step(current: float) -> float:
+        return params.step_size if math.isfinite(current) else params.infeasible_step_size
+
     def consider(point: np.ndarray, value: float) -> None:
         nonlocal best_x, best_cost
         if value < best_cost:
@@ -239,7 +286,7 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
             accepted = 0
             if params.variant == "solve":
                 for _ in range(params.iters_per_temperature):
-                    candidate = propose(x, lower, upper, periodic, params.step_size, rng)
+                    candidate = propose(x, lower, upper, periodic, step(current_cost), rng)
                     value = evaluate(candidate)
                     consider(candidate, value)
                     if _metropolis_accepts(current_cost, value, k_b * temperature, rng):
@@ -247,8 +294,9 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
                         accepted += 1
             else:
                 candidates, values = [], []
+                step_now = step(current_cost)
                 for _ in range(params.tries_per_step - 1):
-                    candidate = propose(x, lower, upper, periodic, params.step_size, rng)
+                    candidate = propose(x, lower, upper, periodic, step_now, rng)
                     value = evaluate(candidate)
                     consider(candidate, value)
                     candidates.append(candidate)

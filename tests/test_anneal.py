@@ -253,3 +253,80 @@ def test_bad_box_and_start():
         anneal(bowl, np.zeros(2), np.array([1.0, np.inf]), rng)
     with pytest.raises(InputError):
         anneal(bowl, np.zeros(2), np.ones(2), rng, x0=np.array([0.5, 2.0]))
+
+
+# ------------------------------------------------------------------ the step while infeasible
+
+
+def test_a_full_range_step_is_exactly_uniform_from_any_point():
+    # x + U(-w, w) covers one period 2w of the reflection fold (and two of the wrap), so the
+    # proposal is uniform in the box whatever x is; checked by Kolmogorov–Smirnov from the
+    # bounds and from the middle.
+    from scipy.stats import kstest
+
+    lo, hi = np.array([0.0, 0.0, -0.5]), np.array([2 * np.pi, np.pi, 0.08])
+    periodic = np.array([True, False, False])
+    rng = np.random.default_rng(11)
+    for x in (lo, hi, 0.5 * (lo + hi)):
+        ys = np.array([propose(x, lo, hi, periodic, 1.0, rng) for _ in range(4000)])
+        for k in range(3):
+            u = (ys[:, k] - lo[k]) / (hi[k] - lo[k])
+            assert kstest(u, "uniform").pvalue > 1e-3, (x, k)
+
+
+def test_while_infeasible_proposals_ignore_the_current_point():
+    cost = Recorder(lambda x: math.inf)
+    anneal(cost, np.zeros(3), np.ones(3), np.random.default_rng(12), x0=np.full(3, 0.01))
+    xs = np.array(cost.xs[1:])
+    steps = np.abs(np.diff(xs, axis=0))
+    assert steps.max() > 0.9  # jumps across the box, impossible with step_size 0.1
+    assert abs(np.corrcoef(xs[:-1, 0], xs[1:, 0])[0, 1]) < 0.2  # no memory of the walk
+
+
+def test_infeasible_step_equal_to_step_is_the_plain_walk():
+    cost = Recorder(lambda x: math.inf)
+    params = AnnealingParams(step_size=0.1, infeasible_step_size=0.1)
+    anneal(cost, np.zeros(3), np.ones(3), np.random.default_rng(12), params)
+    steps = np.abs(np.diff(np.array(cost.xs), axis=0))
+    assert steps.max() <= 0.1 + 1e-12
+
+
+def test_once_finite_every_proposal_is_a_local_step():
+    def cost(x):  # feasible only for x0 > 0.7
+        return float(1.0 - x[0]) if x[0] > 0.7 else math.inf
+
+    rec = Recorder(cost)
+    params = AnnealingParams(step_size=0.05)
+    anneal(rec, np.zeros(2), np.ones(2), np.random.default_rng(4), params,
+           x0=np.array([0.1, 0.5]))
+    xs, costs = np.array(rec.xs), np.array(rec.costs)
+    first = int(np.argmax(np.isfinite(costs)))
+    assert first > 0
+    for i in range(first + 1, len(xs)):  # the current point is one of the earlier ones
+        nearest = np.abs(xs[first:i] - xs[i]).max(axis=1).min()
+        assert nearest <= 0.05 + 1e-12, i
+
+
+def test_default_start_finds_a_small_feasible_region_that_the_walk_misses():
+    # feasible only in a 0.1-wide slab far from the start: uniform proposals while infeasible
+    # find it in ~10 draws; a 0.1-step walk from x0 = 0.05 needs to drift 0.85 first.
+    def cost(x):
+        return float(abs(x[0] - 0.95)) if x[0] > 0.9 else math.inf
+
+    found_uniform = found_walk = 0
+    for seed in range(10):
+        x0 = np.array([0.05, 0.5, 0.5])
+        a = anneal(cost, np.zeros(3), np.ones(3), np.random.default_rng(seed),
+                   AnnealingParams(iterations=6), x0=x0)
+        b = anneal(cost, np.zeros(3), np.ones(3), np.random.default_rng(seed),
+                   AnnealingParams(iterations=6, infeasible_step_size=0.1), x0=x0)
+        found_uniform += math.isfinite(a.best_cost)
+        found_walk += math.isfinite(b.best_cost)
+    assert found_uniform >= 9 and found_walk <= 2, (found_uniform, found_walk)
+
+
+def test_bad_infeasible_step():
+    for value in (0.0, -1.0, math.nan):
+        with pytest.raises(InputError, match="infeasible_step_size"):
+            anneal(bowl, np.zeros(2), np.ones(2), np.random.default_rng(0),
+                   AnnealingParams(infeasible_step_size=value))
