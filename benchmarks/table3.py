@@ -164,7 +164,8 @@ def write_markdown(rows, seeds, jobs, elapsed) -> str:
         "median over seeds (min–max); r_ball is that of the best-Q_LP grasp (torques / r, as "
         "in the paper). The paper's times are GraspIt! on a 1.7 GHz Pentium-M; ours are the "
         f"search time of one process (wall time of the whole benchmark {elapsed:.0f} s with "
-        f"{jobs} parallel runs).",
+        f"{jobs} parallel runs; with several runs per core, or other load, the times are "
+        "inflated: compare benchmarks/results/simulation_sa.md for single-run times).",
         "",
         f"Machine: {_machine()}.",
         "",
