@@ -48,9 +48,12 @@ STUDY_CONFIGS = (
 )
 
 
+OBJECTIVE_TEXT = {"q_lp": "Q_LP objective", "r_ball": "r_ball objective"}
+
+
 def run_one(task: tuple) -> dict:
     """One planner run: (scene, seed, annealing overrides or None) -> a row of figures."""
-    scene, seed, overrides = task
+    scene, seed, overrides, objective = (*task, "q_lp")[:4]
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import dataclasses
 
@@ -62,7 +65,7 @@ def run_one(task: tuple) -> dict:
     params = AnnealingParams() if not overrides else dataclasses.replace(AnnealingParams(),
                                                                          **overrides)
     result = plan(PlanConfig(object=obj, environment=tuple(envs), mu=1.0, iterations=70,
-                             seed=seed, annealing=params), progress=False)
+                             seed=seed, annealing=params, objective=objective), progress=False)
     return {"scene": scene, "seed": seed, "overrides": overrides, "q_lp": result.q_lp,
             "r_ball": result.r_ball, "time_s": result.time_s, "tested": result.tested_grasps,
             "fc": result.fc_grasps, "evaluations": result.evaluations,
@@ -148,7 +151,7 @@ def study_table(study) -> str:
     return "\n".join(lines)
 
 
-def write_markdown(rows, seeds, jobs, elapsed) -> str:
+def write_markdown(rows, seeds, jobs, elapsed, objective="q_lp") -> str:
     body, s = table3(rows, seeds, jobs, elapsed)
     n = len(s["fc_everywhere"])
     fc_ok = sum(ok for _, ok in s["fc_everywhere"])
@@ -158,10 +161,11 @@ def write_markdown(rows, seeds, jobs, elapsed) -> str:
     text = [
         "# Table 3: the planner on the paper's twelve scenes",
         "",
-        f"`python benchmarks/table3.py --seeds {seeds} --jobs {jobs}`: `drake_grasp.plan.plan` "
-        f"with the library defaults (Q_LP objective, μ = 1.0, m = 8, d_back = 5 mm, 70 SA "
+        f"`python benchmarks/table3.py --seeds {seeds} --jobs {jobs} --objective {objective}`: "
+        f"`drake_grasp.plan.plan` with the library defaults ({OBJECTIVE_TEXT[objective]}, "
+        f"μ = 1.0, m = 8, d_back = 5 mm, 70 SA "
         f"iterations = 351 simulated starting postures), seeds 0–{seeds - 1}. Each cell is the "
-        "median over seeds (min–max); r_ball is that of the best-Q_LP grasp (torques / r, as "
+        "median over seeds (min–max); r_ball is that of the best grasp (torques / r, as "
         "in the paper). The paper's times are GraspIt! on a 1.7 GHz Pentium-M; ours are the "
         f"search time of one process (wall time of the whole benchmark {elapsed:.0f} s with "
         f"{jobs} parallel runs; with several runs per core, or other load, the times are "
@@ -178,10 +182,12 @@ def write_markdown(rows, seeds, jobs, elapsed) -> str:
         f"- Median best r_ball ≥ the paper's: {rb_ok} of {n} scenes, target ≥ 9 "
         f"(below: {miss('rball_ok')}).",
         "",
-        "Note: the planner minimizes Q_LP (the paper's cost), not r_ball; r_ball is reported for "
-        "the best-Q_LP grasp, as in the paper's Table 3.",
+        ("Note: the planner minimizes Q_LP (the paper's cost), not r_ball; r_ball is reported for "
+         "the best-Q_LP grasp, as in the paper's Table 3." if objective == "q_lp" else
+         "Note: here the planner maximizes r_ball (`--objective r_ball`), Q_LP is that of the "
+         "best-r_ball grasp: the paper's table is for the Q_LP objective (table3.md)."),
     ]
-    if STUDY_JSON.exists():
+    if STUDY_JSON.exists() and objective == "q_lp":
         study = json.loads(STUDY_JSON.read_text())
         text += ["", "## SA parameter study (issue 5)", "", study["header"], "",
                  study_table(study["rows"]), "", study["conclusion"]]
@@ -194,6 +200,9 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--study", action="store_true", help="run the SA study instead")
     p.add_argument("--scenes", nargs="+", help="only these scenes (for a quick look)")
+    p.add_argument("--objective", choices=tuple(OBJECTIVE_TEXT), default="q_lp",
+                   help="the planner's objective (default q_lp, the paper's; r_ball writes "
+                        "table3_r_ball.md)")
     args = p.parse_args(argv)
     from drake_grasp.objects import SCENES
 
@@ -222,13 +231,14 @@ def main(argv=None) -> int:
         print(study_table(rows))
         return 0
     scenes = args.scenes or list(SCENES)
-    tasks = [(sc, seed, None) for sc in scenes for seed in range(args.seeds)]
+    tasks = [(sc, seed, None, args.objective) for sc in scenes for seed in range(args.seeds)]
     rows = _map(tasks, args.jobs)
     elapsed = time.perf_counter() - start
-    text = write_markdown(rows, args.seeds, args.jobs, elapsed)
+    text = write_markdown(rows, args.seeds, args.jobs, elapsed, args.objective)
     if not args.scenes:
-        (RESULTS / "table3.md").write_text(text)
-        (RESULTS / "table3.json").write_text(json.dumps(rows, indent=1))
+        stem = "table3" if args.objective == "q_lp" else "table3_r_ball"
+        (RESULTS / f"{stem}.md").write_text(text)
+        (RESULTS / f"{stem}.json").write_text(json.dumps(rows, indent=1))
     print(text)
     return 0
 
