@@ -74,6 +74,7 @@ log = logging.getLogger("drake_grasp")
 
 FORMAT = "drake_grasp.plan/1"
 OBJECTIVES = ("q_lp", "r_ball")
+CONTACT_MODELS = ("point", "patch")  # drake_grasp.simulate.CONTACT_MODELS (no Drake import here)
 SCENE_HTML = "scene.html"
 
 #: ``on_step(iteration, grasp, best)``: after each simulated starting posture, with the
@@ -95,6 +96,7 @@ class PlanConfig:
         iterations: SA iterations; None: ``AnnealingParams.iterations`` (Table 2: 70).
         seed: random seed; None draws one (recorded in the result).
         objective: "q_lp" or "r_ball"; None: ``SimulationConfig.objective`` ("q_lp").
+        contact_model: "point" or "patch"; None: ``SimulationConfig.contact_model`` ("point").
         out: output directory, or None.
         meshcat: show the search live in Meshcat (with ``out``, scene.html is written either way).
         json: print the result as JSON on stdout (CLI only).
@@ -109,6 +111,7 @@ class PlanConfig:
     iterations: int | None = None
     seed: int | None = None
     objective: str | None = None
+    contact_model: str | None = None
     out: str | None = None
     meshcat: bool = False
     json: bool = False
@@ -137,6 +140,9 @@ class PlanConfig:
         if self.objective is not None and self.objective not in OBJECTIVES:
             raise InputError(f"objective (--objective) must be one of {OBJECTIVES}, "
                              f"got {self.objective!r}")
+        if self.contact_model is not None and self.contact_model not in CONTACT_MODELS:
+            raise InputError(f"contact model (--contact-model) must be one of {CONTACT_MODELS}, "
+                             f"got {self.contact_model!r}")
         self.annealing_params().validate()
         if self.out is not None:
             check_output_dir(self.out)
@@ -151,7 +157,8 @@ class PlanConfig:
 
     def simulation_config(self, config_type):
         """A ``SimulationConfig`` (passed in: simulate imports Drake) with the set fields."""
-        given = {"mu": self.mu, "edges": self.edges, "objective": self.objective}
+        given = {"mu": self.mu, "edges": self.edges, "objective": self.objective,
+                 "contact_model": self.contact_model}
         return config_type(**{k: v for k, v in given.items() if v is not None})
 
 
@@ -444,6 +451,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="random seed (default: drawn, and recorded in the result)")
     p.add_argument("--objective", choices=OBJECTIVES,
                    help="what SA minimizes: Q_LP (default) or -r_ball")
+    p.add_argument("--contact-model", choices=CONTACT_MODELS,
+                   help="one contact per touching link (point, default) or the vertices of "
+                        "each link's contact region (patch, as GraspIt!)")
     p.add_argument("--out", metavar="DIR", help="write result.json and quality.png here")
     p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
@@ -454,7 +464,7 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
     return PlanConfig(object=args.object, scale=args.scale,
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
-                      out=args.out, meshcat=args.meshcat, json=args.json)
+                      contact_model=args.contact_model, out=args.out, meshcat=args.meshcat, json=args.json)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

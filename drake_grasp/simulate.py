@@ -111,6 +111,7 @@ log = logging.getLogger("drake_grasp")
 
 OBJECTIVES = ("q_lp", "r_ball")
 LOOPS = ("fingers_reach", "paper")
+CONTACT_MODELS = ("point", "patch")
 
 # Finger stop reasons, reported per finger in SimulatedGrasp.finger_stops.
 DISTAL_CONTACT = "distal_contact"  # the distal link touched while closing coupled
@@ -167,6 +168,12 @@ class SimulationConfig:
             stand off the true surface by up to a few mm), move each contact to the nearest
             point of the true mesh within ``PROJECTION_RADIUS`` and take the mesh's normal
             there (True); False keeps the point and normal on the piece.
+        contact_model: "point" (default: one witness point per touching link/piece pair) or
+            "patch" (the vertices of each link's contact region, as GraspIt! reports them:
+            :mod:`drake_grasp.patch`; +0.4-1.3 ms per closing,
+            ``benchmarks/results/contact_model.md``).
+        patch_tolerance: with "patch", surface points whose gap exceeds the least gap by at
+            most this belong to the patch [m] (0.5 mm).
     """
 
     mu: float = 1.0
@@ -185,6 +192,8 @@ class SimulationConfig:
     solver: str = "clarabel"
     rho_h: float | None = None
     project_contacts: bool = True
+    contact_model: str = "point"
+    patch_tolerance: float = 5e-4
 
     def validate(self) -> None:
         """Raises InputError (one line) for a bad field."""
@@ -193,7 +202,7 @@ class SimulationConfig:
                     or value <= 0:
                 raise InputError(f"SimulationConfig.{name}={value!r} must be a finite number > 0")
         for name in ("mu", "d_back", "approach_tolerance", "contact_tolerance", "merge_distance",
-                     "query_distance"):
+                     "query_distance", "patch_tolerance"):
             positive(name, getattr(self, name))
         for name, low in (("edges", 3), ("max_backoffs", 0), ("max_approach_steps", 1),
                           ("max_close_steps", 1)):
@@ -208,6 +217,9 @@ class SimulationConfig:
                              f"contact_tolerance={self.contact_tolerance!r} [m]")
         if self.objective not in OBJECTIVES:
             raise InputError(f"SimulationConfig.objective={self.objective!r} must be one of {OBJECTIVES}")
+        if self.contact_model not in CONTACT_MODELS:
+            raise InputError(f"SimulationConfig.contact_model={self.contact_model!r} must be one of "
+                             f"{CONTACT_MODELS}")
         if self.loop not in LOOPS:
             raise InputError(f"SimulationConfig.loop={self.loop!r} must be one of {LOOPS}")
         if self.solver not in SOLVERS:
@@ -478,6 +490,15 @@ class GraspSimulator:
             self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
             self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
             self._grid = _TriangleGrid(self._tri_lo, self._tri_hi, 2.0 * PROJECTION_RADIUS)
+        self._patcher = None
+        if config.contact_model == "patch":
+            from drake_grasp.patch import ContactPatcher, PatchConfig
+
+            self._patcher = ContactPatcher(
+                scene, PatchConfig(tolerance=config.patch_tolerance,
+                                   contact_tolerance=config.contact_tolerance,
+                                   min_spacing=config.merge_distance),
+                project=self._on_mesh if self._project else None)
 
         slots = hand.position_slots
         self._i_xyz, self._i_prox, self._i_dist = slots["xyz"], slots["proximal"], slots["distal"]
@@ -988,8 +1009,15 @@ class GraspSimulator:
         pairs, env_fingers = self._pairs_within(query, moving, tol)
         found = []
         self._collect(static_pairs + pairs, found, static_only=False)
-        return ClosedHand(np.array(prox), np.array(dist), tuple(stops), self._contacts(found),
+        contacts = self._patched(self._contacts(found), query)
+        return ClosedHand(np.array(prox), np.array(dist), tuple(stops), contacts,
                           env_contact or env_fingers, steps)
+
+    def _patched(self, contacts, query):
+        """The contacts, or with ``contact_model="patch"`` their links' patch vertices."""
+        if self._patcher is None:
+            return contacts
+        return self._patcher.expand(contacts, query_object=query)
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, X_OH: np.ndarray, posture: HandPosture, contacts, finger_stops, env_contact
@@ -1026,7 +1054,8 @@ class GraspSimulator:
         found = []
         self._collect(self._measure(self._query_all, tol), found, static_only=False)
         env_contact = min(self._d_env) <= tol
-        return self._evaluate(X, posture, self._contacts(found), (), env_contact)
+        contacts = self._patched(self._contacts(found), self._query_all)
+        return self._evaluate(X, posture, contacts, (), env_contact)
 
     def _better(self, grasp: SimulatedGrasp, best: SimulatedGrasp | None) -> bool:
         if best is None:

@@ -479,3 +479,20 @@ def test_load_result_rejects_a_file_that_is_not_a_result(tmp_path):
         load_result(bad)
     with pytest.raises(InputError, match="does not exist"):
         load_result(tmp_path / "missing.json")
+
+
+def test_cli_choices_are_the_simulation_s():
+    """plan.py keeps Drake-free copies of the choices for argparse: they must not drift."""
+    from drake_grasp import simulate
+
+    assert plan_module.OBJECTIVES == simulate.OBJECTIVES
+    assert plan_module.CONTACT_MODELS == simulate.CONTACT_MODELS
+
+
+def test_patch_contact_model_from_the_cli(capsys, tmp_path):
+    code, _, err = run_main(capsys, "--object", "cube", "--iterations", 1, "--seed", 0,
+                            "--contact-model", "patch", "--out", tmp_path)
+    assert code == 0, err
+    assert read_result(tmp_path)["params"]["contact_model"] == "patch"
+    code, _, err = run_main(capsys, "--object", "cube", "--contact-model", "blob")
+    assert code == 2 and "--contact-model" in err

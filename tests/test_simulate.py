@@ -6,6 +6,7 @@ claim is checked by an independent computation: the scene's exact per-link dista
 ``trimesh.proximity`` on the true mesh for the sweep over all shipped objects.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -159,6 +160,22 @@ def test_palm_contact_on_the_cube_face_is_the_face_centre(cube_sim):
     assert len(palm) == 1
     np.testing.assert_allclose(palm[0].p_OC, [0.025, 0.0, 0.0], atol=1e-6)
     assert angle_deg(palm[0].n_OC, [-1.0, 0.0, 0.0]) < 1e-6
+
+
+def test_patch_contact_model_gives_the_palm_s_contact_polygon_on_the_cube_face(cube_sim):
+    """contact_model="patch": the palm flat on a 50 mm face touches the whole face (its corners)."""
+    sim = GraspSimulator(cube_sim.scene, dataclasses.replace(CFG, contact_model="patch"))
+    app, closed = approach_and_close(sim, axis_posture(0.0, np.pi / 2))
+    palm = np.array([c.p_OC for c in closed.contacts if c.link == "palm"])
+    assert len(palm) >= 3
+    np.testing.assert_allclose(palm[:, 0], 0.025, atol=1e-6)  # on the +x face
+    assert np.all(np.abs(palm[:, 1:]) <= 0.025 + 1e-6)
+    assert np.ptp(palm[:, 1]) > 0.04 and np.ptp(palm[:, 2]) > 0.04  # spans the face
+    for c in closed.contacts:
+        if c.link == "palm":
+            assert angle_deg(c.n_OC, [-1.0, 0.0, 0.0]) < 1e-6
+    point = [c for c in approach_and_close(cube_sim, axis_posture(0.0, np.pi / 2))[1].contacts]
+    assert len(closed.contacts) > len(point)  # the point model has one palm contact
 
 
 def facet_bound_deg(mesh):
