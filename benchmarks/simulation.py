@@ -35,26 +35,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from drake_grasp import closure  # noqa: E402
-from drake_grasp.objects import PAPER_TABLE3, SCENES, load_scene  # noqa: E402
+from drake_grasp.objects import PAPER_TABLE3, SCENES, closest_on_mesh, load_scene  # noqa: E402
 from drake_grasp.posture import posture_bounds  # noqa: E402
 from drake_grasp.scene import GraspScene  # noqa: E402
 from drake_grasp.simulate import GraspSimulator, SimulationConfig  # noqa: E402
 
 SHARP = np.radians(10.0)  # mesh edges with a dihedral angle above this are "edges"
 EDGE_CLEARANCE = 0.003  # [m] normals are compared only this far from a sharp edge
-
-
-def closest_on_mesh(mesh, points):
-    """(closest points, distances, faces) on the true mesh, exhaustively over its triangles
-    (``trimesh.triangles.closest_point``; ``trimesh.proximity`` would need rtree)."""
-    tris = mesh.triangles
-    out_p, out_d, out_f = [], [], []
-    for p in np.atleast_2d(points):
-        q = trimesh.triangles.closest_point(tris, np.broadcast_to(p, (len(tris), 3)))
-        d = np.linalg.norm(q - p, axis=1)
-        f = int(np.argmin(d))
-        out_p.append(q[f]), out_d.append(d[f]), out_f.append(f)
-    return np.array(out_p), np.array(out_d), np.array(out_f)
 
 
 def postures(obj, count: int, seed: int) -> np.ndarray:

@@ -45,7 +45,7 @@ __all__ = [
     "GraspObject", "DecompositionParams", "load_object", "load_environment", "load_scene",
     "resolve_mesh_path", "shipped_names", "read_mesh", "convex_pieces", "decompose_mesh",
     "is_convex_mesh", "pieces_key", "default_cache_dir", "write_pieces", "read_pieces",
-    "SCENES", "PAPER_TABLE3", "MIN_SIZE", "MAX_SIZE",
+    "SCENES", "PAPER_TABLE3", "MIN_SIZE", "MAX_SIZE", "closest_on_mesh",
 ]
 
 LOGGER = logging.getLogger("drake_grasp")
@@ -241,6 +241,29 @@ def _centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
     if mesh.is_watertight and mesh.volume > 0:
         return np.asarray(mesh.center_mass, float)
     return np.asarray(mesh.centroid, float)  # area-weighted surface centroid
+
+
+def closest_on_mesh(mesh: trimesh.Trimesh, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closest points on a mesh, exhaustively over its triangles: a slow, independent reference.
+
+    ``trimesh.proximity.closest_point`` does the same faster but needs rtree; this is what the
+    tests and benchmarks check the simulator's contacts against.
+
+    Args:
+        mesh: the triangle mesh.
+        points: (k, 3) or (3,) query points, in the mesh's frame [m].
+
+    Returns:
+        (k, 3) closest points [m], (k,) their distances [m], (k,) the triangle indices.
+    """
+    tris = mesh.triangles
+    out_p, out_d, out_f = [], [], []
+    for p in np.atleast_2d(points):
+        q = trimesh.triangles.closest_point(tris, np.broadcast_to(p, (len(tris), 3)))
+        d = np.linalg.norm(q - p, axis=1)
+        f = int(np.argmin(d))
+        out_p.append(q[f]), out_d.append(d[f]), out_f.append(f)
+    return np.array(out_p), np.array(out_d), np.array(out_f)
 
 
 def is_convex_mesh(mesh: trimesh.Trimesh) -> bool:

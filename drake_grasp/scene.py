@@ -92,8 +92,11 @@ def _face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
     return normals, offsets
 
 
-def _bounding_radius(shape) -> float:
-    """Radius of a ball about the geometry frame's origin containing a centred primitive."""
+def shape_bounding_radius(shape) -> float:
+    """Radius of a ball about a centred primitive's frame origin that contains it [m].
+
+    Box, Cylinder, Capsule and Sphere; +inf for any other shape (nothing can be pruned).
+    """
     if isinstance(shape, Box):
         return 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
     if isinstance(shape, Cylinder):
@@ -199,7 +202,7 @@ class GraspScene:
         self.scene_graph_context = scene_graph.GetMyContextFromRoot(self.context)
         self._query = scene_graph.get_query_output_port().Eval(self.scene_graph_context)
         inspector = self._query.inspector()
-        self._geometry_radius = {g: _bounding_radius(inspector.GetShape(g)) for g in self._link_of}
+        self._geometry_radius = {g: shape_bounding_radius(inspector.GetShape(g)) for g in self._link_of}
         log.debug("GraspScene: %d object pieces, %d environment pieces, %d hand geometries",
                   len(self.object_geometry_ids), len(env_ids), len(self._link_of))
 

@@ -92,7 +92,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet, Sphere
+from pydrake.geometry import Box, Capsule, CollisionFilterDeclaration, Cylinder, GeometrySet
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -103,6 +103,7 @@ from drake_grasp.hand import (DISTAL_JOINTS, DISTAL_OFFSET, DISTAL_RATIO, DISTAL
                               PROXIMAL_JOINTS, PROXIMAL_LIMIT, HandPosture)
 from drake_grasp.metrics import r_ball as r_ball_metric
 from drake_grasp.posture import approach_radius, palm_pose
+from drake_grasp.scene import shape_bounding_radius
 
 __all__ = ["SimulationConfig", "Contact", "SimulatedGrasp", "SimulationOutcome", "Approach",
            "ClosedHand", "GraspSimulator", "OBJECTIVES", "LOOPS"]
@@ -334,17 +335,12 @@ class ClosedHand:
 
 
 def _shape_radius(shape) -> float:
-    """Radius of a ball about a centred primitive's frame origin that contains it [m]."""
-    if isinstance(shape, Box):
-        return 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
-    if isinstance(shape, Cylinder):
-        return math.hypot(shape.radius(), 0.5 * shape.length())
-    if isinstance(shape, Capsule):
-        return shape.radius() + 0.5 * shape.length()
-    if isinstance(shape, Sphere):
-        return shape.radius()
-    raise InputError(f"hand collision shape {type(shape).__name__} is not supported; use Box, Cylinder, "
-                     "Capsule or Sphere in the hand URDF")
+    """:func:`drake_grasp.scene.shape_bounding_radius`, refusing shapes it cannot bound."""
+    radius = shape_bounding_radius(shape)
+    if not math.isfinite(radius):
+        raise InputError(f"hand collision shape {type(shape).__name__} is not supported; use Box, "
+                         "Cylinder, Capsule or Sphere in the hand URDF")
+    return radius
 
 
 def _shape_corners(shape) -> np.ndarray:

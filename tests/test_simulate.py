@@ -19,7 +19,7 @@ from drake_grasp.errors import InputError
 from drake_grasp.hand import (DISTAL_RATIO, DISTAL_OFFSET, DISTAL_UPPER_LIMIT, PROXIMAL_LIMIT,
                               HandPosture)
 from drake_grasp.metrics import r_ball
-from drake_grasp.objects import SCENES, load_object, load_scene
+from drake_grasp.objects import SCENES, closest_on_mesh, load_object, load_scene
 from drake_grasp.posture import palm_pose, posture_bounds
 from drake_grasp.scene import GraspScene
 from drake_grasp.simulate import GraspSimulator, SimulationConfig
@@ -70,19 +70,6 @@ def approach_and_close(sim, x):
     app = sim.approach(palm_pose(x, sim.rho_h), x[2])
     assert not app.missed
     return app, sim.close(app.X_OH, x[2])
-
-
-def closest_on_mesh(mesh, points):
-    """(closest points, distances, faces) on the true mesh, exhaustively over its triangles
-    (``trimesh.triangles.closest_point``; ``trimesh.proximity`` would need rtree)."""
-    tris = mesh.triangles
-    out_p, out_d, out_f = [], [], []
-    for p in np.atleast_2d(points):
-        q = trimesh.triangles.closest_point(tris, np.broadcast_to(p, (len(tris), 3)))
-        d = np.linalg.norm(q - p, axis=1)
-        f = int(np.argmin(d))
-        out_p.append(q[f]), out_d.append(d[f]), out_f.append(f)
-    return np.array(out_p), np.array(out_d), np.array(out_f)
 
 
 def link_distances(sim, X_OH, closed, spread):
