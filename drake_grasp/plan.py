@@ -497,7 +497,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             print(result.summary())
         if config.meshcat and sys.stdin.isatty():
-            input("Meshcat is serving the result; press Enter to quit. ")
+            try:
+                input("Meshcat is serving the result; press Enter or Ctrl-C to quit. ")
+            except (KeyboardInterrupt, EOFError):
+                print(file=sys.stderr)
         return 0
     finally:
         log.removeHandler(handler)
