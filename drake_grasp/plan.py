@@ -475,8 +475,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help (0) or a usage error (2), already printed
         return int(exc.code or 0)
     config = config_from_args(args)
-    handler, level = _StderrHandler(), log.level
+    handler, level, propagate = _StderrHandler(), log.level, log.propagate
     log.addHandler(handler)
+    log.propagate = False  # our handler prints each line once, whatever the root logger has
     log.setLevel(logging.INFO if config.meshcat else logging.WARNING)  # INFO: the Meshcat URL
     try:
         try:
@@ -505,6 +506,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         log.removeHandler(handler)
         log.setLevel(level)
+        log.propagate = propagate
 
 
 class _StderrHandler(logging.Handler):
