@@ -157,8 +157,6 @@ class SimulationConfig:
         merge_distance: contacts of one link closer than this are merged [m] (2 mm).
         max_backoffs: at most this many back-offs after the first closing (60: the fingers
             reach ~0.15 m ahead of the palm, 30 back-offs of 5 mm).
-        query_distance, max_query_distance: unused since the simulation queries single
-            pairs (module docstring, "Queries"); kept (and validated) so existing configs load.
         max_approach_steps, max_close_steps: safety caps on conservative-advancement steps.
         loop: "fingers_reach" (default) or "paper" (Algorithm 2's "while n > 2"); see the
             module docstring.
@@ -185,8 +183,6 @@ class SimulationConfig:
     contact_tolerance: float = 1e-3
     merge_distance: float = 2e-3
     max_backoffs: int = 60
-    query_distance: float = 0.02
-    max_query_distance: float = 0.08
     max_approach_steps: int = 400
     max_close_steps: int = 400
     loop: str = "fingers_reach"
@@ -203,7 +199,7 @@ class SimulationConfig:
                     or value <= 0:
                 raise InputError(f"SimulationConfig.{name}={value!r} must be a finite number > 0")
         for name in ("mu", "d_back", "approach_tolerance", "contact_tolerance", "merge_distance",
-                     "query_distance", "patch_tolerance"):
+                     "patch_tolerance"):
             positive(name, getattr(self, name))
         for name, low in (("edges", 3), ("max_backoffs", 0), ("max_approach_steps", 1),
                           ("max_close_steps", 1)):
@@ -213,9 +209,6 @@ class SimulationConfig:
         if self.contact_tolerance < self.approach_tolerance:
             raise InputError(f"SimulationConfig.contact_tolerance={self.contact_tolerance!r} must be ≥ "
                              f"approach_tolerance={self.approach_tolerance!r} [m]")
-        if self.query_distance < self.contact_tolerance:
-            raise InputError(f"SimulationConfig.query_distance={self.query_distance!r} must be ≥ "
-                             f"contact_tolerance={self.contact_tolerance!r} [m]")
         if self.objective not in OBJECTIVES:
             raise InputError(f"SimulationConfig.objective={self.objective!r} must be one of {OBJECTIVES}")
         if self.contact_model not in CONTACT_MODELS:

@@ -403,7 +403,7 @@ def test_grasps_touching_the_environment_are_rejected():
 def test_config_validation():
     for bad in (dict(mu=0.0), dict(edges=2), dict(d_back=-1.0), dict(objective="force"),
                 dict(loop="forever"), dict(contact_tolerance=1e-4), dict(solver="glpk"),
-                dict(query_distance=float("nan"))):
+                dict(patch_tolerance=float("nan")), dict(contact_model="mesh")):
         with pytest.raises(InputError):
             GraspSimulator(GraspScene(load_object("cube")), SimulationConfig(**bad))
     with pytest.raises(InputError):
