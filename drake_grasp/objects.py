@@ -205,11 +205,15 @@ def read_mesh(source: str | os.PathLike | trimesh.Trimesh, scale: float = 1.0,
         raise MeshError(f"{label} has only degenerate faces; give a surface mesh")
     trimesh.repair.fix_normals(mesh, multibody=True)
     if not mesh.is_watertight:
+        open_before = _open_edges(mesh)
         try:  # closes triangular and quadrilateral holes only
             trimesh.repair.fill_holes(mesh)
             trimesh.repair.fix_normals(mesh, multibody=True)
         except ImportError as exc:  # trimesh needs networkx for this; it is optional
             LOGGER.debug("not filling holes (%s)", exc)
+        if mesh.is_watertight:  # the user's mesh changed: say so
+            LOGGER.warning("%s was not watertight (%d open edges); filled its holes, it is "
+                           "watertight now", label, open_before)
     if not mesh.is_watertight:
         LOGGER.warning("%s is not watertight (%d open edges); the centre of mass is the surface "
                        "centroid and the volume is approximate", label, _open_edges(mesh))

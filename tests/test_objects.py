@@ -267,6 +267,15 @@ def test_repairs_inverted_winding_and_duplicate_vertices():
     assert len(obj.mesh.vertices) == 8
 
 
+def test_fills_a_small_hole_and_says_so(caplog):
+    box = trimesh.creation.box(extents=[0.05, 0.05, 0.05])
+    holed = trimesh.Trimesh(box.vertices, box.faces[:-2], process=False)  # one face missing
+    with caplog.at_level("WARNING", logger="drake_grasp"):
+        obj = dg.load_object(holed, decompose=False)
+    assert obj.is_watertight and obj.volume == pytest.approx(0.05**3)
+    assert "filled its holes" in caplog.text
+
+
 # ------------------------------------------------------------------ bad input
 
 
