@@ -454,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--contact-model", choices=CONTACT_MODELS,
                    help="one contact per touching link (point, default) or the vertices of "
                         "each link's contact region (patch, as GraspIt!)")
-    p.add_argument("--out", metavar="DIR", help="write result.json and quality.png here")
+    p.add_argument("--out", metavar="DIR", help="write result.json, quality.png and scene.html here")
     p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     return p
