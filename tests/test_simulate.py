@@ -365,8 +365,9 @@ def test_back_off_loop_moves_the_palm_by_d_back_and_counts(cube_sim):
 
 def test_paper_loop_stops_at_the_first_grasp_with_fewer_than_three_contacts():
     obj = load_object("cylinder")
-    paper = GraspSimulator(GraspScene(obj), SimulationConfig(loop="paper"))
-    reach = GraspSimulator(GraspScene(obj), CFG)
+    paper = GraspSimulator(GraspScene(obj), CFG)  # the default is Algorithm 2's loop
+    assert CFG.loop == "paper"
+    reach = GraspSimulator(GraspScene(obj), SimulationConfig(loop="fingers_reach"))
     lower, upper = posture_bounds(obj.radius)
     rng = np.random.default_rng(2)
     fewer = 0
