@@ -58,6 +58,7 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder
 
 from drake_grasp.errors import InputError
+from drake_grasp.scene import object_side
 
 __all__ = ["PatchConfig", "ContactPatcher", "contact_patch", "expand_contacts", "CAP_SIDES"]
 
@@ -212,27 +213,8 @@ class ContactPatcher:
         self._inspector = scene.scene_graph.model_inspector()
         self._pieces = scene.obj.pieces
         self._faces: dict[int, tuple] = {}
-        self._piece_of = {gid: k for k, gid in enumerate(scene.object_geometry_ids)}
-        centres, radii = [], []
-        for piece in self._pieces:
-            v = np.asarray(piece.vertices, dtype=float)
-            c = 0.5 * (v.min(axis=0) + v.max(axis=0))
-            centres.append(c)
-            radii.append(float(np.linalg.norm(v - c, axis=1).max()))
-        self._piece_c, self._piece_r = np.array(centres), np.array(radii)
-        self._shape = {}
-        self._shape_r = {}
-        for ids in scene.link_geometry_ids.values():
-            for g in ids:
-                shape = self._inspector.GetShape(g)
-                self._shape[g] = shape
-                if isinstance(shape, Box):
-                    r = 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
-                elif isinstance(shape, Cylinder):
-                    r = math.hypot(shape.radius(), 0.5 * shape.length())
-                else:
-                    r = math.inf
-                self._shape_r[g] = r
+        self._shape = {g: self._inspector.GetShape(g)
+                       for ids in scene.link_geometry_ids.values() for g in ids}
 
     # ------------------------------------------------------------------ piece faces
     def _piece_faces(self, piece: int):
@@ -419,19 +401,17 @@ class ContactPatcher:
         out = []
         for g in self.scene.link_geometry_ids[link]:
             c = query.GetPoseInWorld(g).translation()
-            gaps = np.linalg.norm(self._piece_c - c, axis=1) - self._piece_r - self._shape_r[g]
+            scene = self.scene
+            gaps = (np.linalg.norm(scene.piece_centres - c, axis=1) - scene.piece_radii
+                    - scene.geometry_radius[g])
             for k in np.flatnonzero(gaps <= tol):
-                pair = query.ComputeSignedDistancePairClosestPoints(self.scene.object_geometry_ids[k], g)
+                pair = query.ComputeSignedDistancePairClosestPoints(scene.object_geometry_ids[k], g)
                 if pair.distance > tol:
                     continue
-                # SceneGraph may order the pair either way; nhat_BA_W points from B into A.
-                if pair.id_A == g:
-                    p, n = np.asarray(pair.p_BCb, dtype=float), -np.asarray(pair.nhat_BA_W, dtype=float)
-                else:
-                    p, n = np.asarray(pair.p_ACa, dtype=float), np.asarray(pair.nhat_BA_W, dtype=float)
+                _, _, p, n = object_side(pair, scene.piece_of)
+                p, n = np.asarray(p, dtype=float), np.asarray(n, dtype=float)
                 if not np.all(np.isfinite(n)):  # touching exactly: the nearest face's normal
-                    normals, offsets, *_ = self._piece_faces(int(k))
-                    n = -normals[int(np.argmax(normals @ p - offsets))]
+                    n = scene.touching_normal(int(k), p)
                 out.append((g, int(k), float(pair.distance), p, n))
         return out
 

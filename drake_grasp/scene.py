@@ -84,12 +84,43 @@ def _check_grasp_object(obj, what: str) -> None:
         raise InputError(f"{what} {obj.name!r} has no convex pieces; rebuild it with drake_grasp.objects")
 
 
-def _face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
+def face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
     """Outward unit normals (m, 3) and offsets (m,) of a convex piece's faces: n·p <= d inside."""
     hull = piece if getattr(piece, "is_convex", False) else piece.convex_hull
-    normals = np.asarray(hull.face_normals, dtype=float)
+    normals = np.ascontiguousarray(hull.face_normals, dtype=float)
     offsets = np.einsum("ij,ij->i", normals, np.asarray(hull.vertices)[hull.faces[:, 0]])
     return normals, offsets
+
+
+def piece_spheres(pieces) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding spheres of meshes: centres (k, 3) (their boxes' centres) and radii (k,) [m]."""
+    centres, radii = [], []
+    for piece in pieces:
+        v = np.asarray(piece.vertices, dtype=float)
+        c = 0.5 * (v.min(axis=0) + v.max(axis=0))
+        centres.append(c)
+        radii.append(float(np.linalg.norm(v - c, axis=1).max()))
+    return np.array(centres).reshape(-1, 3), np.array(radii)
+
+
+def object_side(pair, piece_of: dict):
+    """The object's side of a SignedDistancePair, whichever order SceneGraph gave it.
+
+    Args:
+        pair: a ``SignedDistancePair``; ``nhat_BA_W`` points from B into A.
+        piece_of: object geometry id -> piece index.
+
+    Returns:
+        (piece, the other geometry's id, p_OC the witness point on the object, n_OC the
+        object's inward normal), or None when neither geometry is an object piece.
+    """
+    piece = piece_of.get(pair.id_A)
+    if piece is not None:
+        return piece, pair.id_B, pair.p_ACa, pair.nhat_BA_W
+    piece = piece_of.get(pair.id_B)
+    if piece is None:
+        return None
+    return piece, pair.id_A, pair.p_BCb, -pair.nhat_BA_W
 
 
 def shape_bounding_radius(shape) -> float:
@@ -133,6 +164,10 @@ class GraspScene:
         object_geometry_ids: (n_pieces,) GeometryIds of the object's pieces, in piece order.
         environment_geometry_ids: GeometryIds of all environment pieces.
         link_geometry_ids: link name -> tuple of that link's collision GeometryIds.
+        piece_of: object GeometryId -> piece index.
+        piece_planes: per piece, its face planes (:func:`face_planes`).
+        piece_centres, piece_radii: (n_pieces, 3), (n_pieces,) bounding spheres of the pieces [m].
+        geometry_radius: hand GeometryId -> radius of a ball about its frame containing it [m].
     """
 
     def __init__(self, obj, environment: Sequence = (), *, hand_urdf: Path | str = BARRETT_URDF):
@@ -184,16 +219,10 @@ class GraspScene:
             for name in self.hand.link_names
         }
         self._link_of = {gid: name for name, ids in self.link_geometry_ids.items() for gid in ids}
-        self._piece_of = {gid: k for k, gid in enumerate(self.object_geometry_ids)}
+        self.piece_of = {gid: k for k, gid in enumerate(self.object_geometry_ids)}
         self._env = frozenset(self.environment_geometry_ids)
-        self._planes = [_face_planes(piece) for piece in obj.pieces]
-        centres, radii = [], []
-        for piece in obj.pieces:
-            v = np.asarray(piece.vertices, dtype=float)
-            c = 0.5 * (v.min(axis=0) + v.max(axis=0))
-            centres.append(c)
-            radii.append(np.linalg.norm(v - c, axis=1).max())
-        self._piece_centres, self._piece_radii = np.array(centres), np.array(radii)
+        self.piece_planes = [face_planes(piece) for piece in obj.pieces]
+        self.piece_centres, self.piece_radii = piece_spheres(obj.pieces)
 
         self.plant, self.scene_graph = plant, scene_graph
         self.diagram = builder.Build()
@@ -202,7 +231,7 @@ class GraspScene:
         self.scene_graph_context = scene_graph.GetMyContextFromRoot(self.context)
         self._query = scene_graph.get_query_output_port().Eval(self.scene_graph_context)
         inspector = self._query.inspector()
-        self._geometry_radius = {g: shape_bounding_radius(inspector.GetShape(g)) for g in self._link_of}
+        self.geometry_radius = {g: shape_bounding_radius(inspector.GetShape(g)) for g in self._link_of}
         log.debug("GraspScene: %d object pieces, %d environment pieces, %d hand geometries",
                   len(self.object_geometry_ids), len(env_ids), len(self._link_of))
 
@@ -231,36 +260,28 @@ class GraspScene:
         """
         if not np.isfinite(max_distance) or max_distance < 0:
             raise InputError(f"max_distance={max_distance!r} must be a finite distance >= 0 [m]")
-        piece_of, link_of = self._piece_of, self._link_of
+        piece_of, link_of = self.piece_of, self._link_of
         out = []
         for pair in self._query.ComputeSignedDistancePairwiseClosestPoints(max_distance):
-            a, b = pair.id_A, pair.id_B
-            piece = piece_of.get(a)
-            if piece is not None:
-                link = link_of.get(b)
-                if link is None:
-                    continue
-                # nhat_BA_W points from B (hand) into A (object): the object's inward normal.
-                p_OC, n_OC = pair.p_ACa, pair.nhat_BA_W
-            else:
-                piece = piece_of.get(b)
-                link = link_of.get(a)
-                if piece is None or link is None:
-                    continue
-                # The object is B: nhat_BA_W is its outward normal.
-                p_OC, n_OC = pair.p_BCb, -pair.nhat_BA_W
+            side = object_side(pair, piece_of)
+            if side is None:
+                continue
+            piece, other, p_OC, n_OC = side
+            link = link_of.get(other)
+            if link is None:
+                continue
             if n_OC[0] != n_OC[0]:  # NaN: a touching pair (distance exactly 0)
-                n_OC = self._touching_normal(piece, p_OC)
+                n_OC = self.touching_normal(piece, p_OC)
             out.append(ObjectDistance(link, pair.distance, p_OC, n_OC, piece))
         return out
 
-    def _touching_normal(self, piece: int, p_OC: np.ndarray) -> np.ndarray:
+    def touching_normal(self, piece: int, p_OC: np.ndarray) -> np.ndarray:
         """Inward normal at a witness point of a zero-distance (touching) pair.
 
         SceneGraph returns a NaN normal when a Box or Cylinder touches a Convex at exactly zero
         distance; the normal of the piece's face whose plane passes closest to C replaces it.
         """
-        normals, offsets = self._planes[piece]
+        normals, offsets = self.piece_planes[piece]
         return -normals[int(np.argmax(normals @ p_OC - offsets))]
 
     def link_object_distance(self, link_name: str) -> float:
@@ -280,7 +301,7 @@ class GraspScene:
                 best = min(best, query.ComputeSignedDistancePairClosestPoints(g, pieces[0]).distance)
                 continue
             c = query.GetPoseInWorld(g).translation()
-            gaps = np.linalg.norm(self._piece_centres - c, axis=1) - self._piece_radii - self._geometry_radius[g]
+            gaps = np.linalg.norm(self.piece_centres - c, axis=1) - self.piece_radii - self.geometry_radius[g]
             for k in np.argsort(gaps):
                 if gaps[k] > best and gaps[k] > 0.0:
                     break
@@ -293,7 +314,7 @@ class GraspScene:
             return False
         if not self._env:
             return True
-        piece_of = self._piece_of
+        piece_of = self.piece_of
         return any(p.id_A in piece_of or p.id_B in piece_of for p in self._query.ComputePointPairPenetration())
 
     def hand_in_collision_with_environment(self) -> bool:

@@ -106,7 +106,7 @@ from drake_grasp.hand import (DISTAL_JOINTS, DISTAL_OFFSET, DISTAL_RATIO, DISTAL
                               PROXIMAL_JOINTS, PROXIMAL_LIMIT, HandPosture)
 from drake_grasp.metrics import r_ball as r_ball_metric
 from drake_grasp.posture import approach_radius, palm_pose
-from drake_grasp.scene import shape_bounding_radius
+from drake_grasp.scene import object_side, piece_spheres, shape_bounding_radius
 
 __all__ = ["SimulationConfig", "Contact", "SimulatedGrasp", "SimulationOutcome", "Approach",
            "ClosedHand", "GraspSimulator", "OBJECTIVES", "LOOPS"]
@@ -358,23 +358,6 @@ def _distance_to_axis(points: np.ndarray, origin: np.ndarray, axis: np.ndarray) 
     return np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
 
 
-def _piece_spheres(pieces) -> tuple[np.ndarray, np.ndarray]:
-    centres, radii = [], []
-    for piece in pieces:
-        v = np.asarray(piece.vertices, dtype=float)
-        c = 0.5 * (v.min(axis=0) + v.max(axis=0))
-        centres.append(c)
-        radii.append(float(np.linalg.norm(v - c, axis=1).max()))
-    return np.array(centres).reshape(-1, 3), np.array(radii)
-
-
-def _face_planes(piece) -> tuple[np.ndarray, np.ndarray]:
-    """Outward unit normals (F, 3) and offsets (F,) of a convex piece: n·p ≤ d inside."""
-    hull = piece if getattr(piece, "is_convex", False) else piece.convex_hull
-    normals = np.ascontiguousarray(hull.face_normals, dtype=float)
-    return normals, np.einsum("ij,ij->i", normals, np.asarray(hull.vertices)[hull.faces[:, 0]])
-
-
 class GraspSimulator:
     """Algorithm 2 on one :class:`~drake_grasp.scene.GraspScene`.
 
@@ -427,7 +410,7 @@ class GraspSimulator:
                 geom_link.append(k)
         self._geoms, self._geom_link = geoms, np.array(geom_link)
         self._hand_index = {gid: i for i, gid in enumerate(geoms)}
-        self._piece_index = {gid: k for k, gid in enumerate(scene.object_geometry_ids)}
+        self._piece_index = scene.piece_of
         self._env_ids = frozenset(scene.environment_geometry_ids)
         self._geom_radius = np.array([_shape_radius(inspector.GetShape(g)) for g in geoms])
         moving_link = np.array([("_proximal" in n or "_distal" in n) for n in self.link_names])
@@ -458,9 +441,8 @@ class GraspSimulator:
             CollisionFilterDeclaration().ExcludeBetween(GeometrySet(static_ids), GeometrySet(fixed)))
         self._query_close = scene_graph.get_query_output_port().Eval(sg_close)
 
-        self._piece_c, self._piece_r = _piece_spheres(obj.pieces)
-        env_pieces = [p for env in scene.environment for p in env.pieces]
-        self._env_c, self._env_r = _piece_spheres(env_pieces) if env_pieces else (np.zeros((0, 3)), np.zeros(0))
+        self._piece_c, self._piece_r = scene.piece_centres, scene.piece_radii
+        self._env_c, self._env_r = piece_spheres([p for env in scene.environment for p in env.pieces])
         # Every anchored piece (object first, then environment), for the per-pair queries.
         self._fixed_ids = list(scene.object_geometry_ids) + list(scene.environment_geometry_ids)
         self._n_obj = len(scene.object_geometry_ids)
@@ -472,7 +454,7 @@ class GraspSimulator:
         self._refreshed = np.zeros(len(geoms))  # _moved at the last sphere gaps
         self._pose_close = self._query_close.GetPoseInWorld
         self._sure = 2.0 * config.approach_tolerance  # [m] distances below are always exact
-        self._planes = [_face_planes(p) for p in obj.pieces]
+        self._planes = scene.piece_planes
         self._project = bool(config.project_contacts and not getattr(obj, "is_convex", False))
         if self._project:
             mesh = obj.mesh
@@ -675,18 +657,13 @@ class GraspSimulator:
             dist = pair.distance
             if dist > tol:
                 continue
-            a, b = pair.id_A, pair.id_B
-            piece = piece_index.get(a)
-            if piece is not None:
-                h = hand_index.get(b)
-                if h is None:
-                    continue
-                p_OC, n_w = pair.p_ACa, pair.nhat_BA_W  # from the hand into the object
-            else:
-                piece, h = piece_index.get(b), hand_index.get(a)
-                if piece is None or h is None:
-                    continue
-                p_OC, n_w = pair.p_BCb, -pair.nhat_BA_W
+            side = object_side(pair, piece_index)
+            if side is None:
+                continue
+            piece, other, p_OC, n_w = side
+            h = hand_index.get(other)
+            if h is None:
+                continue
             if static_only and not static[h]:
                 continue
             raw.append((int(self._geom_link[h]), dist, np.array(p_OC), piece, n_w))
