@@ -17,6 +17,12 @@ coordinates. A progress bar runs on stderr; the last line is a summary in the co
 Table 3 (Q_LP, r_ball, time, tested grasps, FC grasps). Ctrl-C stops the search and still
 reports (and writes) the best grasp found so far, with ``"interrupted": true``.
 
+``--top K`` keeps the K best force-closure grasps that are distinct (palm origins ≥ 10 mm
+apart, or palm rotations ≥ 0.25 rad, or some joint ≥ 0.2 rad: :mod:`drake_grasp.selection`)
+among every FC grasp the search tested, not only each posture's best. ``--workers N`` runs N
+independent annealing chains in N processes (chain 0 with ``--seed``, the others with seeds
+derived from it: :func:`chain_seeds`) and keeps the best; the result is fixed for a given N.
+
 Output: ``--out DIR`` writes ``DIR/result.json`` and ``DIR/quality.png`` (best quality versus
 iteration, as Fig. 7/9/10) and ``DIR/scene.html`` (a self-contained Meshcat page of the best
 grasp and a replay of the search, viewable offline); ``--json`` prints the
@@ -40,6 +46,12 @@ result on stdout. Files are written atomically: never half-written. result.json 
   tested_grasps   grasps evaluated by the FC test; fc_grasps: those in force closure
   evaluations     starting postures simulated (1 + iterations × 5 with the defaults)
   interrupted     true if Ctrl-C (or should_stop) ended the search early
+  top             the K (--top) best distinct FC grasps, best first: the keys of "best" plus
+                  "rank" (1 = best; top[0] is the best grasp) and their "r_ball"
+  distinct        the thresholds of "distinct": {"translation" [m], "rotation" [rad],
+                  "joints" [rad]}
+  chains          one entry per annealing chain (--workers): {"seed", "best" (objective's
+                  value or null), "time_s", "tested_grasps", "fc_grasps"}
   history         one entry per SA iteration (temperature level): {"iteration",
                   "temperature", "best", "current", "evaluations", "accepted"}; best/current
                   are the objective's value (Q_LP, or r_ball with --objective r_ball), null
@@ -69,6 +81,7 @@ from drake_grasp.posture import PERIODIC, posture_bounds
 from drake_grasp.results import (FRAME, QUALITY_PNG, RESULT_JSON, check_output_dir,
                                  finite_or_none, grasp_to_json, json_text, plot_quality,
                                  write_atomically)
+from drake_grasp.selection import DiverseCollector, Distinctness
 
 log = logging.getLogger("drake_grasp")
 
@@ -101,6 +114,9 @@ class PlanConfig:
         meshcat: show the search live in Meshcat (with ``out``, scene.html is written either way).
         json: print the result as JSON on stdout (CLI only).
         annealing: the other SA parameters (its ``iterations`` is overridden by ``iterations``).
+        top: keep the K best distinct FC grasps (``PlanResult.top``; 1: the best only).
+        distinct: when two grasps count as the same (:class:`~drake_grasp.selection.Distinctness`).
+        workers: independent annealing chains, each in its own process (1: this process).
     """
 
     object: str
@@ -116,6 +132,9 @@ class PlanConfig:
     meshcat: bool = False
     json: bool = False
     annealing: AnnealingParams = field(default_factory=AnnealingParams)
+    top: int = 1
+    distinct: Distinctness = field(default_factory=Distinctness)
+    workers: int = 1
 
     def validate(self) -> None:
         """Checks every field before any work; raises InputError with a one-line message."""
@@ -144,6 +163,10 @@ class PlanConfig:
             raise InputError(f"contact model (--contact-model) must be one of {CONTACT_MODELS}, "
                              f"got {self.contact_model!r}")
         self.annealing_params().validate()
+        _check_int("top (--top)", self.top, 1, "how many distinct best grasps to keep")
+        _check_int("workers (--workers)", self.workers, 1, "annealing chains in parallel "
+                   "processes, e.g. the number of cores")
+        self.distinct.validate()
         if self.out is not None:
             check_output_dir(self.out)
         if self.meshcat:
@@ -180,6 +203,8 @@ class PlanResult:
             Q_LP, or -r_ball with the r_ball objective).
         interrupted: the search was stopped early.
         viewer: the drake_grasp.viz viewer (with --meshcat or --out), else None.
+        top: the K best distinct FC grasps (:class:`RankedGrasp`), best first.
+        chains: one :class:`ChainSummary` per annealing chain (``workers`` of them).
     """
 
     config: PlanConfig
@@ -200,6 +225,8 @@ class PlanResult:
     history: tuple[IterationRecord, ...]
     interrupted: bool
     viewer: object | None = None
+    top: tuple = ()
+    chains: tuple = ()
 
     @property
     def objective(self) -> str:
@@ -241,6 +268,12 @@ class PlanResult:
             "fc_grasps": int(self.fc_grasps),
             "evaluations": int(self.evaluations),
             "interrupted": bool(self.interrupted),
+            "top": [dict(grasp_to_json(r.grasp, p_FO, r.x_sp), rank=i + 1,
+                         r_ball=finite_or_none(r.r_ball)) for i, r in enumerate(self.top)],
+            "distinct": self.config.distinct.to_dict(),
+            "chains": [{"seed": c.seed, "best": self.quality(c.best_cost), "time_s": c.time_s,
+                        "tested_grasps": c.tested_grasps, "fc_grasps": c.fc_grasps}
+                       for c in self.chains],
             "history": [{"iteration": r.iteration, "temperature": r.temperature,
                          "best": self.quality(r.best_cost),
                          "current": self.quality(r.current_cost),
@@ -274,12 +307,19 @@ class PlanResult:
         return write_atomically(out_dir, files)
 
 
-class _Search:
-    """The SA cost: simulates a posture, counts grasps, keeps the best grasp."""
+#: ``on_grasp(grasp, cost, x_sp)``: every FC grasp the search tests, with its SA cost (Q_LP,
+#: or -r_ball) and the starting posture that produced it. drake_grasp.selection's
+#: DiverseCollector has this signature.
+OnGrasp = Callable[[object, float, np.ndarray], None]
 
-    def __init__(self, simulator, objective: str, per_iteration: int, on_step: OnStep | None):
+
+class _Search:
+    """The SA cost: simulates a posture, counts grasps, keeps the best, shows every FC grasp."""
+
+    def __init__(self, simulator, objective: str, per_iteration: int, on_step: OnStep | None,
+                 on_grasp: OnGrasp | None = None):
         self.simulator, self.objective = simulator, objective
-        self.per_iteration, self.on_step = per_iteration, on_step
+        self.per_iteration, self.on_step, self.on_grasp = per_iteration, on_step, on_grasp
         self.tested = self.fc = self.evaluations = 0
         self.best, self.best_x, self.best_cost = None, None, math.inf
 
@@ -296,6 +336,11 @@ class _Search:
         self.evaluations += 1
         self.tested += int(outcome.tested)
         self.fc += int(outcome.fc)
+        if self.on_grasp is not None:
+            for grasp in outcome.grasps:
+                cost = self.grasp_cost(grasp)
+                if math.isfinite(cost):
+                    self.on_grasp(grasp, cost, x_sp)
         cost = self.grasp_cost(outcome.best)
         if cost < self.best_cost:
             self.best, self.best_x, self.best_cost = outcome.best, x_sp.copy(), cost
@@ -304,7 +349,144 @@ class _Search:
         return cost
 
 
+#: PlanConfig fields that define the scene a Planner builds; the others are per plan.
+SCENE_FIELDS = ("object", "scale", "environment", "mu", "edges", "objective", "contact_model")
+
+
+class Planner:
+    """A warm planner: the object, scene and simulator built once, many plans through them.
+
+    ``plan(config)`` builds a Planner and plans once. To plan many seeds of one object, build
+    the Planner once (``setup_time_s`` is that cost, paid once: loading the mesh, its convex
+    pieces and the MultibodyPlant + SceneGraph) and call :meth:`plan` per seed::
+
+        planner = Planner(PlanConfig(object="mug", iterations=20))
+        results = [planner.plan(seed=s, progress=False) for s in range(10)]
+
+    Each plan is the same as a cold ``plan(config)`` with that seed (the simulator keeps no
+    state between starting postures that changes results).
+
+    Attributes:
+        config: the scene's configuration (fields :data:`SCENE_FIELDS`; the others are defaults
+            for :meth:`plan`).
+        object, environment, scene, simulator, simulation: what was built.
+        setup_time_s: the build time [s].
+    """
+
+    def __init__(self, config: PlanConfig):
+        config.validate()
+        from drake_grasp.objects import load_environment, load_object
+
+        start = time.perf_counter()
+        self.config = config
+        self.object = load_object(config.object, scale=config.scale)  # mesh errors first
+        self.environment = tuple(load_environment(e, self.object) for e in config.environment)
+        from drake_grasp.scene import GraspScene
+        from drake_grasp.simulate import GraspSimulator, SimulationConfig
+
+        self.simulation = config.simulation_config(SimulationConfig)
+        self.scene = GraspScene(self.object, environment=self.environment)
+        self.simulator = GraspSimulator(self.scene, self.simulation)
+        self.setup_time_s = time.perf_counter() - start
+
+    def plan(self, config: PlanConfig | None = None, *, progress: bool = True,
+             on_step: OnStep | None = None, on_grasp: OnGrasp | None = None,
+             should_stop: Callable[[], bool] | None = None, **changes) -> PlanResult:
+        """Plans once in the built scene.
+
+        Args:
+            config: the plan (its scene fields must equal the Planner's); None: the Planner's
+                config. ``changes`` replace fields of it (``seed=3``, ``iterations=10``, ...).
+            progress, on_step, should_stop: as :func:`plan`.
+            on_grasp: called with every FC grasp tested (see :data:`OnGrasp`).
+
+        Returns:
+            A :class:`PlanResult` (files written when ``out`` is set), as :func:`plan`.
+        """
+        config = dataclasses.replace(config or self.config, **changes)
+        config.validate()
+        for name in SCENE_FIELDS:
+            if getattr(config, name) != getattr(self.config, name):
+                raise InputError(f"{name}={getattr(config, name)!r} differs from the scene this "
+                                 f"Planner built ({getattr(self.config, name)!r}); build a "
+                                 "Planner for it")
+        if config.workers != 1:
+            return _plan_parallel(config, planner=self, progress=progress, on_step=on_step,
+                                  should_stop=should_stop)
+        return self._plan(config, progress=progress, on_step=on_step, on_grasp=on_grasp,
+                          should_stop=should_stop)
+
+    def _plan(self, config, *, progress, on_step, on_grasp, should_stop, label=None,
+              write=True):
+        obj, environment, scene = self.object, self.environment, self.scene
+        sim_config = self.simulation
+        params = config.annealing_params()
+        seed = config.seed if config.seed is not None else _draw_seed()
+        config = dataclasses.replace(config, seed=seed)
+        viewer = recorder = None
+        if config.meshcat or config.out is not None:
+            # --out writes scene.html (best grasp + replay) even without a live viewer: then the
+            # Meshcat server listens on an ephemeral localhost port and nobody is told its URL.
+            viz = _viz()
+            viewer = viz.GraspViewer(None if config.meshcat else _quiet_meshcat())
+            viewer.show_object(obj)
+            viewer.show_environment(environment)
+            recorder = viewer.recorder(scene)
+        steps = [s for s in (on_step, recorder) if s is not None]
+        collector = _collector(config)
+        grasp_hooks = [h for h in (on_grasp, collector) if h is not None]
+        search = _Search(self.simulator, sim_config.objective, params.evaluations_per_iteration,
+                         (lambda *a: [s(*a) for s in steps]) if steps else None,
+                         (lambda *a: [h(*a) for h in grasp_hooks]) if grasp_hooks else None)
+        lower, upper = posture_bounds(obj.radius)
+        log.info("planning on %r (r = %.4f m), seed %d, %d iterations", obj.name, obj.radius,
+                 seed, params.iterations)
+
+        bar = _progress_bar(params.iterations, label or obj.name, enabled=progress)
+
+        def advance(record: IterationRecord) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"best {_fmt(search.best_cost, sim_config.objective)}, "
+                                f"FC {search.fc}/{search.tested}", refresh=False)
+
+        start = time.perf_counter()
+        try:
+            result = anneal(search, lower, upper, np.random.default_rng(seed), params,
+                            periodic=PERIODIC, callback=advance, should_stop=should_stop)
+        finally:
+            bar.close()
+        elapsed = time.perf_counter() - start
+        # search.best is the best grasp simulated; it equals result.best_x's unless an interrupt
+        # fell between the simulation and the annealer's bookkeeping.
+
+        best, q_lp, r_ball = search.best, None, None
+        if best is not None:
+            q_lp = float(best.q_lp)
+            r_ball = _r_ball(best, obj, sim_config)
+        top = _ranked(collector.best(), obj, sim_config)
+        if recorder is not None:
+            recorder.finish()
+            if best is not None:
+                viewer.show_grasp(scene, best, mu=sim_config.mu, edges=sim_config.edges)
+        if result.stopped_early:
+            log.warning("search stopped after %d of %d iterations; reporting the best so far",
+                        len(result.history), params.iterations)
+        chain = ChainSummary(seed=seed, best_cost=search.best_cost, time_s=elapsed,
+                             tested_grasps=search.tested, fc_grasps=search.fc)
+        planned = PlanResult(config=config, object=obj, environment=environment, scene=scene,
+                             simulation=sim_config, annealing=params, best=best,
+                             best_x_sp=search.best_x, q_lp=q_lp, r_ball=r_ball, time_s=elapsed,
+                             setup_time_s=self.setup_time_s, tested_grasps=search.tested,
+                             fc_grasps=search.fc, evaluations=search.evaluations,
+                             history=result.history, interrupted=result.stopped_early,
+                             viewer=viewer, top=top, chains=(chain,))
+        if config.out is not None and write:
+            planned.write()
+        return planned
+
+
 def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = None,
+         on_grasp: OnGrasp | None = None,
          should_stop: Callable[[], bool] | None = None) -> PlanResult:
     """Plans a grasp: the library entry point of ``python -m drake_grasp.plan``.
 
@@ -312,6 +494,8 @@ def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = 
         config: what to plan; validated first (InputError before any work).
         progress: show a tqdm bar on stderr.
         on_step: called after each simulated starting posture (see :data:`OnStep`).
+        on_grasp: called with every FC grasp tested (see :data:`OnGrasp`; only with
+            ``workers == 1``: chains in other processes cannot call back).
         should_stop: polled before each simulation; True ends the search (like Ctrl-C).
 
     Returns:
@@ -319,75 +503,143 @@ def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = 
         before returning, also when the search was stopped early.
     """
     config.validate()
-    from drake_grasp.objects import load_environment, load_object
+    if on_grasp is not None and config.workers != 1:
+        raise InputError("on_grasp needs workers=1 (chains in other processes cannot call "
+                         "back); use the result's top grasps instead")
+    return Planner(config).plan(progress=progress, on_step=on_step, on_grasp=on_grasp,
+                                should_stop=should_stop)
 
-    start = time.perf_counter()
-    params = config.annealing_params()
-    obj = load_object(config.object, scale=config.scale)  # mesh errors before Drake loads
-    environment = tuple(load_environment(e, obj) for e in config.environment)
-    from drake_grasp.scene import GraspScene
-    from drake_grasp.simulate import GraspSimulator, SimulationConfig
 
-    sim_config = config.simulation_config(SimulationConfig)
-    scene = GraspScene(obj, environment=environment)
-    simulator = GraspSimulator(scene, sim_config)
-    seed = config.seed if config.seed is not None else int(
-        np.random.SeedSequence().generate_state(1)[0])
+# ------------------------------------------------------------------------------ top K
+
+
+@dataclass(frozen=True)
+class RankedGrasp:
+    """One of the K distinct best grasps (``PlanResult.top``).
+
+    Attributes:
+        grasp: the SimulatedGrasp; x_sp: the (7,) starting posture that produced it.
+        cost: its SA cost (Q_LP, or -r_ball); q_lp, r_ball: its qualities.
+    """
+
+    grasp: object
+    x_sp: np.ndarray | None
+    cost: float
+    q_lp: float
+    r_ball: float
+
+
+def _collector(config: PlanConfig) -> DiverseCollector:
+    return DiverseCollector(config.top, config.distinct)
+
+
+def _ranked(kept, obj, sim_config) -> tuple[RankedGrasp, ...]:
+    return tuple(RankedGrasp(g, x, float(c), float(g.q_lp), _r_ball(g, obj, sim_config))
+                 for g, c, x in kept)
+
+
+# ------------------------------------------------------------------ parallel chains
+
+
+@dataclass(frozen=True)
+class ChainSummary:
+    """One annealing chain of a plan (``PlanResult.chains``).
+
+    Attributes:
+        seed: the chain's seed; best_cost: its best SA cost (+inf if none FC).
+        time_s: its search wall time [s]; tested_grasps, fc_grasps: its counts.
+    """
+
+    seed: int
+    best_cost: float
+    time_s: float
+    tested_grasps: int
+    fc_grasps: int
+
+
+def chain_seeds(seed: int, n: int) -> list[int]:
+    """The seeds of n chains: ``seed`` itself, then n − 1 derived by numpy's SeedSequence.
+
+    Chain 0 is the single-process plan of ``seed`` (so N chains never do worse than one),
+    chain i ≥ 1 uses ``SeedSequence([seed, i])``: independent streams, fixed for a given N.
+    """
+    return [int(seed)] + [int(np.random.SeedSequence([int(seed), i]).generate_state(1)[0])
+                          for i in range(1, n)]
+
+
+def _run_chain(config: PlanConfig) -> dict:
+    """A worker process's chain: builds its own scene (Drake objects do not pickle), plans."""
+    result = Planner(dataclasses.replace(config, workers=1, out=None, meshcat=False)).plan(
+        progress=False)
+    return {"best": result.best, "best_x_sp": result.best_x_sp,
+            "top": [(r.grasp, r.cost, r.x_sp) for r in result.top],
+            "history": result.history, "evaluations": result.evaluations,
+            "interrupted": result.interrupted, "chain": result.chains[0]}
+
+
+def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, should_stop):
+    """N independent chains, chain 0 in this process, the others in a spawn pool; the best wins.
+
+    The winner is the chain with the least cost (ties: the lower chain index); its history is
+    the result's. ``top`` is the diverse top-K of the union of the chains' top-K lists, in chain
+    order. ``time_s`` is the wall time of the whole search, worker start-up included.
+    """
+    import multiprocessing
+
+    seed = config.seed if config.seed is not None else _draw_seed()
+    seeds = chain_seeds(seed, config.workers)
     config = dataclasses.replace(config, seed=seed)
-    viewer = recorder = None
-    if config.meshcat or config.out is not None:
-        # --out writes scene.html (best grasp + replay) even without a live viewer: then the
-        # Meshcat server listens on an ephemeral localhost port and nobody is told its URL.
-        viz = _viz()
-        viewer = viz.GraspViewer(None if config.meshcat else _quiet_meshcat())
-        viewer.show_object(obj)
-        viewer.show_environment(environment)
-        recorder = viewer.recorder(scene)
-    steps = [s for s in (on_step, recorder) if s is not None]
-    search = _Search(simulator, sim_config.objective, params.evaluations_per_iteration,
-                     (lambda *a: [s(*a) for s in steps]) if steps else None)
-    lower, upper = posture_bounds(obj.radius)
-    setup_time = time.perf_counter() - start
-    log.info("planning on %r (r = %.4f m), seed %d, %d iterations", obj.name, obj.radius, seed,
-             params.iterations)
-
-    bar = _progress_bar(params.iterations, obj.name, enabled=progress)
-
-    def advance(record: IterationRecord) -> None:
-        bar.update(1)
-        bar.set_postfix_str(f"best {_fmt(search.best_cost, sim_config.objective)}, "
-                            f"FC {search.fc}/{search.tested}", refresh=False)
-
     start = time.perf_counter()
+    ctx = multiprocessing.get_context("spawn")  # Drake and threads: never fork
+    pool = ctx.Pool(config.workers - 1)
     try:
-        result = anneal(search, lower, upper, np.random.default_rng(seed), params,
-                        periodic=PERIODIC, callback=advance, should_stop=should_stop)
+        pending = [pool.apply_async(_run_chain, (dataclasses.replace(config, seed=s),))
+                   for s in seeds[1:]]
+        pool.close()
+        main = planner._plan(dataclasses.replace(config, seed=seeds[0]), progress=progress,
+                             on_step=on_step, on_grasp=None, should_stop=should_stop,
+                             label=f"{planner.object.name} chain 1/{config.workers}",
+                             write=False)
+        if main.interrupted:
+            pool.terminate()
+            others = []
+        else:
+            others = [p.get() for p in pending]
+    except BaseException:
+        pool.terminate()
+        raise
     finally:
-        bar.close()
+        pool.join()
     elapsed = time.perf_counter() - start
-    # search.best is the best grasp simulated; it equals result.best_x's unless an interrupt
-    # fell between the simulation and the annealer's bookkeeping.
-
-    best, q_lp, r_ball = search.best, None, None
-    if best is not None:
-        q_lp = float(best.q_lp)
-        r_ball = _r_ball(best, obj, sim_config)
-    if recorder is not None:
-        recorder.finish()
-        if best is not None:
-            viewer.show_grasp(scene, best, mu=sim_config.mu, edges=sim_config.edges)
-    if result.stopped_early:
-        log.warning("search stopped after %d of %d iterations; reporting the best so far",
-                    len(result.history), params.iterations)
-    planned = PlanResult(config=config, object=obj, environment=environment, scene=scene,
-                      simulation=sim_config, annealing=params, best=best,
-                      best_x_sp=search.best_x, q_lp=q_lp, r_ball=r_ball, time_s=elapsed,
-                      setup_time_s=setup_time, tested_grasps=search.tested,
-                      fc_grasps=search.fc, evaluations=search.evaluations,
-                      history=result.history, interrupted=result.stopped_early, viewer=viewer)
+    chains = [{"best": main.best, "best_x_sp": main.best_x_sp,
+               "top": [(r.grasp, r.cost, r.x_sp) for r in main.top], "history": main.history,
+               "evaluations": main.evaluations, "interrupted": main.interrupted,
+               "chain": main.chains[0]}] + others
+    win = min(range(len(chains)), key=lambda i: (chains[i]["chain"].best_cost, i))
+    w = chains[win]
+    collector = _collector(config)
+    for c in chains:
+        collector.extend(c["top"])
+    obj, sim_config = planner.object, planner.simulation
+    best = w["best"]
+    q_lp = None if best is None else float(best.q_lp)
+    r_ball = None if best is None else _r_ball(best, obj, sim_config)
+    planned = dataclasses.replace(
+        main, config=config, best=best, best_x_sp=w["best_x_sp"], q_lp=q_lp, r_ball=r_ball,
+        time_s=elapsed, tested_grasps=sum(c["chain"].tested_grasps for c in chains),
+        fc_grasps=sum(c["chain"].fc_grasps for c in chains),
+        evaluations=sum(c["evaluations"] for c in chains), history=w["history"],
+        interrupted=main.interrupted, top=_ranked(collector.best(), obj, sim_config),
+        chains=tuple(c["chain"] for c in chains))
+    if planned.viewer is not None and best is not None:
+        planned.viewer.show_grasp(planner.scene, best, mu=sim_config.mu, edges=sim_config.edges)
     if config.out is not None:
         planned.write()
     return planned
+
+
+def _draw_seed() -> int:
+    return int(np.random.SeedSequence().generate_state(1)[0])
 
 
 def _r_ball(grasp, obj, sim_config) -> float:
@@ -454,6 +706,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--contact-model", choices=CONTACT_MODELS,
                    help="one contact per touching link (point, default) or the vertices of "
                         "each link's contact region (patch, as GraspIt!)")
+    p.add_argument("--top", type=_integer, default=PlanConfig.top, metavar="K",
+                   help="keep the K best distinct FC grasps in result.json's top (default "
+                        "%(default)s)")
+    p.add_argument("--workers", type=_integer, default=PlanConfig.workers, metavar="N",
+                   help="N independent annealing chains in N processes (seeds derived from "
+                        "--seed), keep the best (default %(default)s)")
     p.add_argument("--out", metavar="DIR", help="write result.json, quality.png and scene.html here")
     p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
@@ -464,7 +722,8 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
     return PlanConfig(object=args.object, scale=args.scale,
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
-                      contact_model=args.contact_model, out=args.out, meshcat=args.meshcat, json=args.json)
+                      contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
+                      json=args.json, top=args.top, workers=args.workers)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

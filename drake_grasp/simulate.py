@@ -281,6 +281,8 @@ class SimulationOutcome:
         collided: some closed hand touched the environment (those grasps were rejected).
         missed: the approach passed the object without touching anything.
         closings: closings simulated (tested, rejected and those with < 3 contacts).
+        grasps: every grasp evaluated by the FC test (``tested`` of them), in back-off order:
+            the search's collectors (e.g. the diverse top-K) see them all, not only ``best``.
     """
 
     best: SimulatedGrasp | None
@@ -289,6 +291,7 @@ class SimulationOutcome:
     collided: bool
     missed: bool = False
     closings: int = 0
+    grasps: tuple[SimulatedGrasp, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -1055,6 +1058,7 @@ class GraspSimulator:
         X = app.X_OH.copy()
         o, z = X[:3, 3].copy(), X[:3, 2].copy()
         best, tested, fc, collided, closings = None, 0, 0, False, 0
+        grasps = []
         finger_link = self._finger_link_mask
         for k in range(cfg.max_backoffs + 1):
             back = k * cfg.d_back
@@ -1071,6 +1075,7 @@ class GraspSimulator:
                 grasp = self._evaluate(X, posture, contacts, closed.finger_stops, False)
                 tested += 1
                 fc += grasp.force_closure
+                grasps.append(grasp)
                 if self._better(grasp, best):
                     best = grasp
             if cfg.loop == "paper":
@@ -1078,7 +1083,8 @@ class GraspSimulator:
                     break
             elif not any(finger_link[self.link_names.index(c.link)] for c in contacts):
                 break
-        return SimulationOutcome(best, tested, fc, collided, missed=False, closings=closings)
+        return SimulationOutcome(best, tested, fc, collided, missed=False, closings=closings,
+                                 grasps=tuple(grasps))
 
 
 def _sphere_sweep(c: np.ndarray, rc: np.ndarray, z: np.ndarray, C: np.ndarray, R: np.ndarray

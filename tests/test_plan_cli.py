@@ -70,6 +70,7 @@ class FakeOutcome:
     tested: int
     fc: int
     collided: bool
+    grasps: tuple = ()
 
 
 class FakeScene:
@@ -96,7 +97,8 @@ class FakeSimulator:
         X_OH = palm_pose(x_sp, self.rho_h)
         posture = FakePosture(float(x_sp[2]), np.full(3, 0.3), np.full(3, 0.3 / 3 + np.pi / 4))
         grasp = self.evaluate_posture(X_OH, posture)
-        outcome = FakeOutcome(grasp, tested=3, fc=int(grasp.force_closure), collided=False)
+        outcome = FakeOutcome(grasp, tested=3, fc=int(grasp.force_closure), collided=False,
+                              grasps=(grasp,))
         FakeSimulator.log.append(outcome)
         return outcome
 
@@ -349,6 +351,8 @@ def test_same_seed_same_result(capsys, fake_sim, box, tmp_path):
                                 "--out", tmp_path / name)
         assert code == 0, err
         r = read_result(tmp_path / name)
+        for chain in r["chains"]:
+            del chain["time_s"]
         runs.append({k: v for k, v in r.items() if not k.endswith("time_s")})
     assert runs[0] == runs[1]
     code, _, _ = run_main(capsys, "--object", box, "--iterations", 4, "--seed", 6,
@@ -496,3 +500,59 @@ def test_patch_contact_model_from_the_cli(capsys, tmp_path):
     assert read_result(tmp_path)["params"]["contact_model"] == "patch"
     code, _, err = run_main(capsys, "--object", "cube", "--contact-model", "blob")
     assert code == 2 and "--contact-model" in err
+
+
+# ------------------------------------------------------------------ top K, warm API, chains
+
+
+def test_top_k_grasps_are_distinct_ranked_and_start_with_the_best(capsys, fake_sim, box,
+                                                                  tmp_path):
+    from drake_grasp.selection import Distinctness, near, joint_vector
+
+    code, _, err = run_main(capsys, "--object", box, "--iterations", 6, "--seed", 2, "--top", 4,
+                            "--out", tmp_path)
+    assert code == 0, err
+    r = read_result(tmp_path)
+    top = r["top"]
+    assert 1 <= len(top) <= 4 and [t["rank"] for t in top] == list(range(1, len(top) + 1))
+    assert top[0]["X_FH"] == r["best"]["X_FH"] and top[0]["q_lp"] == r["q_lp"]
+    assert [t["q_lp"] for t in top] == sorted(t["q_lp"] for t in top)
+    assert all(t["r_ball"] is not None and t["force_closure"] for t in top)
+    t = Distinctness(**r["distinct"])
+    X = np.array([x["X_FH"] for x in top])
+    q = np.array([[x["spread"], *x["proximal"], *x["distal"]] for x in top])
+    for i in range(1, len(top)):
+        assert not near(X[i], q[i], X[:i], q[:i], t).any()
+
+
+def test_warm_planner_plans_like_a_cold_plan(fake_sim, box):
+    config = plan_module.PlanConfig(str(box), iterations=3, seed=4, top=3)
+    cold = plan_module.plan(config, progress=False)
+    planner = plan_module.Planner(plan_module.PlanConfig(str(box), iterations=3))
+    warm = [planner.plan(seed=s, top=3, progress=False) for s in (7, 4)]
+    assert warm[1].best_x_sp.tolist() == cold.best_x_sp.tolist()
+    assert [r.cost for r in warm[1].top] == [r.cost for r in cold.top]
+    assert warm[0].scene is warm[1].scene and warm[0].setup_time_s == warm[1].setup_time_s
+    with pytest.raises(plan_module.InputError, match="mu"):
+        planner.plan(mu=0.5)
+
+
+def test_chain_seeds_start_with_the_seed_and_are_fixed():
+    seeds = plan_module.chain_seeds(5, 4)
+    assert seeds[0] == 5 and len(set(seeds)) == 4
+    assert plan_module.chain_seeds(5, 2) == seeds[:2]
+
+
+def test_two_workers_real_simulation(tmp_path):
+    """Chain 0 is the one-process plan; the best is the best of the chains; deterministic."""
+    config = plan_module.PlanConfig("cube", iterations=1, seed=3, top=3)
+    one = plan_module.plan(config, progress=False)
+    two = plan_module.plan(dataclasses.replace(config, workers=2), progress=False)
+    assert [c.seed for c in two.chains] == plan_module.chain_seeds(3, 2)
+    assert two.chains[0].best_cost == one.chains[0].best_cost
+    assert two.chains[0].tested_grasps == one.tested_grasps
+    assert two.tested_grasps == sum(c.tested_grasps for c in two.chains)
+    assert two.q_lp == min(c.best_cost for c in two.chains) <= one.q_lp
+    assert two.top[0].q_lp == two.q_lp
+    again = plan_module.plan(dataclasses.replace(config, workers=2), progress=False)
+    assert [r.cost for r in again.top] == [r.cost for r in two.top]
