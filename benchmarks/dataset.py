@@ -1,0 +1,219 @@
+"""Dataset throughput and parallel search, side by side on this machine.
+
+Part 1 (issue 13): ``drake_grasp.dataset`` on the eleven shipped objects, K = 20 grasps per
+object, one seed, the planner's defaults (70 SA iterations), with 1 and 2 worker processes
+and with a local Ray of 2 CPUs: wall time, grasps/s (overall and per worker), speed-up, peak
+memory per worker, per-object task times, and a check that the three datasets are identical
+byte for byte. From these, the projection to a 64-core cluster.
+
+Part 2 (issue 12): ``plan --workers N`` for N = 1, 2 on cube, mug and plane × 3 seeds: best
+Q_LP against wall time (worker start-up included).
+
+Usage::
+
+    python benchmarks/dataset.py                    # both parts, writes results/dataset.md
+    python benchmarks/dataset.py --iterations 20    # quicker, not the defaults
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+RESULTS = ROOT / "benchmarks" / "results"
+OBJECTS = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
+           "plane", "horse")
+CHAIN_OBJECTS = ("cube", "mug", "plane")
+
+
+def uptime() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def commit() -> str:
+    head = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%h %s"],
+                          capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--short", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.split()
+    return head[:90] + (f" (uncommitted: {', '.join(dirty[1::2])})" if dirty else "")
+
+
+def dataset_runs(iterations, k, modes):
+    from drake_grasp.dataset import DatasetConfig, run
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, workers, ray in modes:
+            out = Path(tmp) / f"{label.split()[0]}-{workers}"
+            load = uptime().split("load average:")[-1].strip()
+            config = DatasetConfig(objects=OBJECTS, out=str(out), grasps_per_object=k,
+                                   seeds=(0,), iterations=iterations, workers=workers, ray=ray,
+                                   progress=False)
+            start = time.perf_counter()
+            summary = run(config)
+            wall = time.perf_counter() - start
+            files = {p.name: p.read_bytes() for p in sorted(out.glob("*.jsonl"))}
+            s = summary.to_json()
+            rows.append({"label": label, "workers": workers, "wall_s": wall,
+                         "grasps": s["grasps"], "fc": s["fc_grasps"], "failed": s["failed"],
+                         "tested": s["tested_grasps"], "peak_rss_mb": s["peak_rss_mb_per_worker"],
+                         "times": s["times"], "files": files, "load_before": load})
+            print(f"{label}: {wall:.1f} s, {s['grasps']} grasps, "
+                  f"{s['grasps'] / wall:.2f} grasps/s, peak {s['peak_rss_mb_per_worker']:.0f} MB",
+                  flush=True)
+    return rows
+
+
+def chain_runs(iterations, seeds):
+    from drake_grasp.plan import PlanConfig, plan
+
+    rows = []
+    for name in CHAIN_OBJECTS:
+        for seed in seeds:
+            for n in (1, 2):
+                r = plan(PlanConfig(object=name, iterations=iterations, seed=seed, workers=n),
+                         progress=False)
+                rows.append({"object": name, "seed": seed, "workers": n, "q_lp": r.q_lp,
+                             "r_ball": r.r_ball, "time_s": r.time_s,
+                             "chain_times": [c.time_s for c in r.chains]})
+                print(f"{name} seed {seed} N={n}: Q_LP {r.q_lp:.4f} in {r.time_s:.1f} s",
+                      flush=True)
+    return rows
+
+
+def report(data, rows, chains, iterations, k) -> str:
+    base = rows[0]
+    lines = [
+        "# Dataset throughput and parallel search",
+        "",
+        f"`python benchmarks/dataset.py` on {platform.machine()}, Python "
+        f"{platform.python_version()}, {os.cpu_count()} cores shared with other engineers' "
+        f"jobs; commit `{data['commit']}`.",
+        f"Load (`uptime`) at the start: `{data['uptime_start']}`; at the end: "
+        f"`{data['uptime_end']}`.",
+        "",
+        f"## Dataset: the {len(OBJECTS)} shipped objects, K = {k}, seed 0, {iterations} SA "
+        "iterations",
+        "",
+        "| backend | workers | wall [s] | grasps | grasps/s | per worker | speed-up | "
+        "peak RSS per worker [MB] | load before (1, 5, 15 min) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        rate = r["grasps"] / r["wall_s"]
+        lines.append(f"| {r['label']} | {r['workers']} | {r['wall_s']:.1f} | {r['grasps']} | "
+                     f"{rate:.2f} | {rate / r['workers']:.2f} | "
+                     f"{base['wall_s'] / r['wall_s']:.2f}× | {r['peak_rss_mb']:.0f} | "
+                     f"{r['load_before']} |")
+    same = all(r["files"] == base["files"] for r in rows)
+    lines += ["", f"Identical datasets (every `NAME.jsonl` byte for byte) across the three runs: "
+              f"**{'yes' if same else 'NO'}**. FC grasps: {base['fc']} of {base['grasps']}; "
+              "validated grasps/s: not measured (no physics check on main when this ran). "
+              f"Failed objects: {base['failed'] or 'none'}.", ""]
+    times = base["times"]
+    lines += ["Per-object task time with 1 worker (scene building + search) [s]:", "",
+              "| object | grasps | setup [s] | search [s] | task wall [s] |", "|---|---|---|---|---|"]
+    for name in OBJECTS:
+        t = times.get(name)
+        if t:
+            lines.append(f"| {name} | {k} | {t['setup_time_s']:.2f} | {t['time_s']:.1f} | "
+                         f"{t['wall_s']:.1f} |")
+    task = [times[n]["wall_s"] for n in times]
+    total, longest = sum(task), max(task)
+    bound2 = max(total / 2, longest)
+    one = base["wall_s"]
+    per_core = base["grasps"] / one
+    lines += ["",
+              f"Sum of task times {total:.1f} s, longest task {longest:.1f} s "
+              f"({max(times, key=lambda n: times[n]['wall_s'])}): with 2 workers the makespan is "
+              f"at least max(sum/2, longest) = {bound2:.1f} s, i.e. the speed-up of tasks per "
+              f"object is at most {one / bound2:.2f}× on these 11 objects, before any "
+              "contention for the shared cores.", "",
+              "## 64-core projection (on paper, from the figures above)", "",
+              f"One worker makes {per_core:.2f} grasps/s here (K = {k} distinct grasps from one "
+              f"{iterations}-iteration search per object, {total / len(task):.1f} s per object). "
+              f"64 workers on 64 idle cores: 64 × {per_core:.2f} = {64 * per_core:.0f} grasps/s, "
+              f"{64 * per_core * 3600:,.0f} grasps/h, if",
+              "",
+              "- **there are many more tasks than cores**: a task is one (object, seed) search, "
+              f"so the makespan is at least the longest task ({longest:.0f} s here); with "
+              "n objects × seeds ≫ 64 (e.g. thousands of meshes, or `--seeds` to split an "
+              "object's work) the idle tail is ≲ one task per core;",
+              "- **the cores are real**: the 2-worker figure above is on 2 cores shared with "
+              "other jobs; hyper-threads and memory bandwidth give less than linear gains;",
+              "- **memory**: ~"
+              f"{base['peak_rss_mb']:.0f} MB peak per worker (Drake, the scene, the mesh) → "
+              f"~{64 * base['peak_rss_mb'] / 1024:.0f} GB for 64 workers;",
+              "- **new meshes are decomposed once**: the shipped objects' convex pieces are "
+              "committed; an unseen non-convex mesh costs a CoACD run (seconds to minutes) on "
+              "first use, cached on disk (`$DRAKE_GRASP_CACHE`), so a shared cache directory on "
+              "the cluster avoids redoing it per node;",
+              "- **the driver is not the bottleneck**: per task it receives K grasps (~30 kB of "
+              "JSON) and writes one file; Ray's per-task overhead (ms) is negligible against "
+              "searches of seconds.",
+              ""]
+    if chains:
+        lines += [f"## Parallel search: `plan --workers N`, {iterations} SA iterations", "",
+                  "N independent chains (chain 0 = the one-process plan of the seed), the best "
+                  "kept; wall time includes the worker's start-up (spawn, import Drake, build "
+                  "the scene).", "",
+                  "| object | seed | Q_LP N=1 | time N=1 [s] | Q_LP N=2 | time N=2 [s] |",
+                  "|---|---|---|---|---|---|"]
+        for name in CHAIN_OBJECTS:
+            for seed in sorted({c["seed"] for c in chains}):
+                a = next(c for c in chains if (c["object"], c["seed"], c["workers"]) == (name, seed, 1))
+                b = next(c for c in chains if (c["object"], c["seed"], c["workers"]) == (name, seed, 2))
+                lines.append(f"| {name} | {seed} | {a['q_lp']:.4f} | {a['time_s']:.1f} | "
+                             f"{b['q_lp']:.4f} | {b['time_s']:.1f} |")
+        q1 = statistics.median(c["q_lp"] for c in chains if c["workers"] == 1)
+        q2 = statistics.median(c["q_lp"] for c in chains if c["workers"] == 2)
+        t1 = statistics.median(c["time_s"] for c in chains if c["workers"] == 1)
+        t2 = statistics.median(c["time_s"] for c in chains if c["workers"] == 2)
+        better = sum(b["q_lp"] < a["q_lp"] for a in chains if a["workers"] == 1
+                     for b in chains if b["workers"] == 2
+                     and (b["object"], b["seed"]) == (a["object"], a["seed"]))
+        lines += ["", f"Median best Q_LP {q1:.4f} (N = 1) → {q2:.4f} (N = 2), median wall time "
+                  f"{t1:.1f} s → {t2:.1f} s; N = 2 found a better grasp in {better} of "
+                  f"{len(chains) // 2} runs (never worse: chain 0 is the N = 1 run).", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--iterations", type=int, default=70)
+    p.add_argument("--k", type=int, default=20)
+    p.add_argument("--no-ray", action="store_true")
+    p.add_argument("--no-chains", action="store_true")
+    p.add_argument("--chain-seeds", type=int, default=3)
+    p.add_argument("--out", default=str(RESULTS / "dataset.md"))
+    args = p.parse_args(argv)
+    data = {"commit": commit(), "uptime_start": uptime()}
+    modes = [("processes", 1, False), ("processes", 2, False)]
+    if not args.no_ray:
+        modes.append(("ray (local)", 2, True))
+    rows = dataset_runs(args.iterations, args.k, modes)
+    chains = [] if args.no_chains else chain_runs(args.iterations, range(args.chain_seeds))
+    data["uptime_end"] = uptime()
+    text = report(data, rows, chains, args.iterations, args.k)
+    Path(args.out).write_text(text + "\n", encoding="utf-8")
+    raw = {"rows": [{k: v for k, v in r.items() if k != "files"} for r in rows],
+           "chains": chains, **data}
+    Path(args.out).with_suffix(".json").write_text(json.dumps(raw, indent=1) + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
