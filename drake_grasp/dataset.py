@@ -27,6 +27,8 @@ reasons), grasps written, FC, tested, wall time [s], grasps/s (also per worker),
 per worker [MB] and, per object finished in the run, summed over its seeds, the search time
 ``time_s``, the scene-building time ``setup_time_s`` and the task wall time ``wall_s`` [s].
 
+Tasks are submitted largest mesh file first (a proxy for the search time, so that a long
+task does not start last); the output does not depend on the order.
 ``--workers N`` (default: all cores) runs N worker processes (forkserver: Drake objects are
 not picklable, so each worker builds its own scene, and reuses it for the next seed of the
 same object). ``--ray`` runs the tasks on Ray instead (``pip install drake_grasp[ray]``):
@@ -490,6 +492,7 @@ def run(config: DatasetConfig) -> DatasetSummary:
                 todo[spec.name].append(int(seed))
     by_name = {s.name: s for s in specs}
     tasks = [(by_name[name], seed) for name, seeds in todo.items() for seed in seeds]
+    tasks.sort(key=lambda t: -_size(t[0].source))  # largest first: a short tail (output unaffected)
     summary.tasks = len(tasks)
     bars = _Bars(len(specs), len(specs) * config.grasps_per_object, config.progress,
                  done=summary.skipped)
@@ -543,6 +546,14 @@ def run(config: DatasetConfig) -> DatasetSummary:
     summary.wall_s = time.perf_counter() - start
     _write_json(out / SUMMARY_JSON, summary.to_json())
     return summary
+
+
+def _size(source: str) -> int:
+    """A mesh's file size [bytes], the proxy for its task time (0 if unreadable)."""
+    try:
+        return os.stat(source).st_size
+    except OSError:
+        return 0
 
 
 def _check_settings(path, found, expected) -> None:
