@@ -575,16 +575,29 @@ def _remove_partials(out: pathlib.Path, name: str) -> None:
             pass  # another object's partials are still there
 
 
+def _died(seed: int, exc: BaseException) -> dict:
+    return {"seed": int(seed), "error": f"worker process died ({type(exc).__name__}: {exc}); "
+            "rerun to retry", "error_type": type(exc).__name__}
+
+
 def _run_pool(config: DatasetConfig, tasks, accept) -> None:
     """A local process pool; forkserver (or spawn): Drake must not be forked."""
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     with concurrent.futures.ProcessPoolExecutor(
             max_workers=min(config.n_workers, len(tasks)),
             mp_context=multiprocessing.get_context(method)) as pool:
-        futures = {pool.submit(run_task, config, spec, seed): spec for spec, seed in tasks}
+        futures = {pool.submit(run_task, config, spec, seed): (spec, seed)
+                   for spec, seed in tasks}
         try:
             for future in concurrent.futures.as_completed(futures):
-                accept(futures[future], future.result())
+                spec, seed = futures[future]
+                try:
+                    part = future.result()
+                except concurrent.futures.process.BrokenProcessPool as exc:
+                    # a worker died (e.g. killed, out of memory): every task still in the pool
+                    # is lost with it; they are recorded as failed and a rerun retries them
+                    part = _died(seed, exc)
+                accept(spec, part)
         except BaseException:
             for f in futures:
                 f.cancel()
@@ -609,12 +622,17 @@ def _run_ray(config: DatasetConfig, tasks, accept) -> None:
         started = True
     try:
         remote = ray.remote(num_cpus=1)(run_task)
-        refs = {remote.remote(config, spec, seed): spec for spec, seed in tasks}
+        refs = {remote.remote(config, spec, seed): (spec, seed) for spec, seed in tasks}
         waiting = list(refs)
         while waiting:
             ready, waiting = ray.wait(waiting, num_returns=1)
             for ref in ready:
-                accept(refs[ref], ray.get(ref))
+                spec, seed = refs[ref]
+                try:
+                    part = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # the worker or its node died
+                    part = _died(seed, exc)
+                accept(spec, part)
     finally:
         if started:
             ray.shutdown()
