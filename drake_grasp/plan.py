@@ -23,6 +23,10 @@ among every FC grasp the search tested, not only each posture's best. ``--worker
 independent annealing chains in N processes (chain 0 with ``--seed``, the others with seeds
 derived from it: :func:`chain_seeds`) and keeps the best; the result is fixed for a given N.
 
+``--validate [PROTOCOL]`` (default ``dexgraspbench``) checks the 10 best distinct FC grasps in
+physics, in quality order, and returns the first that holds (else the one passing the most
+directions): :mod:`drake_grasp.validate.select`; ``--validate-mu`` sets the check's μ.
+
 Output: ``--out DIR`` writes ``DIR/result.json`` and ``DIR/quality.png`` (best quality versus
 iteration, as Fig. 7/9/10) and ``DIR/scene.html`` (a self-contained Meshcat page of the best
 grasp and a replay of the search, viewable offline); ``--json`` prints the
@@ -52,6 +56,9 @@ result on stdout. Files are written atomically: never half-written. result.json 
                   "joints" [rad]}
   chains          one entry per annealing chain (--workers): {"seed", "best" (objective's
                   value or null), "time_s", "tested_grasps", "fc_grasps"}
+  validation      with --validate: {"protocol", "holds", "score", "candidates", "tried",
+                  "chosen_rank", "tried_scores", "check": the returned grasp's validation
+                  (docs/validate.md)}; null without
   history         one entry per SA iteration (temperature level): {"iteration",
                   "temperature", "best", "current", "evaluations", "accepted"}; best/current
                   are the objective's value (Q_LP, or r_ball with --objective r_ball), null
@@ -117,6 +124,9 @@ class PlanConfig:
         top: keep the K best distinct FC grasps (``PlanResult.top``; 1: the best only).
         distinct: when two grasps count as the same (:class:`~drake_grasp.selection.Distinctness`).
         workers: independent annealing chains, each in its own process (1: this process).
+        validate_protocol: a physics protocol name (drake_grasp.validate): return the best of the
+            distinct FC candidates that holds under it; None: no physics check.
+        validate_mu: the check's μ (None: the protocol's, or the planned μ).
     """
 
     object: str
@@ -135,6 +145,8 @@ class PlanConfig:
     top: int = 1
     distinct: Distinctness = field(default_factory=Distinctness)
     workers: int = 1
+    validate_protocol: str | None = None
+    validate_mu: float | None = None
 
     def validate(self) -> None:
         """Checks every field before any work; raises InputError with a one-line message."""
@@ -167,6 +179,13 @@ class PlanConfig:
         _check_int("workers (--workers)", self.workers, 1, "annealing chains in parallel "
                    "processes, e.g. the number of cores")
         self.distinct.validate()
+        if self.validate_protocol is not None or self.validate_mu is not None:
+            from drake_grasp.validate.protocols import get_protocol
+
+            get_protocol(self.validate_protocol or "dexgraspbench")
+            if self.validate_mu is not None:
+                _check_number("validate_mu (--validate-mu)", self.validate_mu, low=0.0,
+                              hint="the physics check's friction coefficient, e.g. 0.5")
         if self.out is not None:
             check_output_dir(self.out)
         if self.meshcat:
@@ -227,6 +246,7 @@ class PlanResult:
     viewer: object | None = None
     top: tuple = ()
     chains: tuple = ()
+    validation: object | None = None
 
     @property
     def objective(self) -> str:
@@ -274,6 +294,7 @@ class PlanResult:
             "chains": [{"seed": c.seed, "best": self.quality(c.best_cost), "time_s": c.time_s,
                         "tested_grasps": c.tested_grasps, "fc_grasps": c.fc_grasps}
                        for c in self.chains],
+            "validation": None if self.validation is None else self.validation.to_json(),
             "history": [{"iteration": r.iteration, "temperature": r.temperature,
                          "best": self.quality(r.best_cost),
                          "current": self.quality(r.current_cost),
@@ -286,6 +307,12 @@ class PlanResult:
         def fmt(v):
             return "—" if v is None else f"{v:.3f}"
         tail = " (interrupted)" if self.interrupted else ""
+        if self.validation is not None:
+            v = self.validation
+            tail += (f"  {v.validation.protocol.name} {v.validation.score}/"
+                     f"{len(v.validation.directions)} {'holds' if v.holds else 'does not hold'}"
+                     f" (candidate {v.chosen + 1}, {v.tried} of {v.candidates} checked)"
+                     if v.validation is not None else "  no candidate to check")
         return (f"{self.object.name}: Q_LP {fmt(self.q_lp)}  r_ball {fmt(self.r_ball)}  "
                 f"time {self.time_s:.1f} s  tested grasps {self.tested_grasps}  "
                 f"FC grasps {self.fc_grasps}{tail}")
@@ -480,6 +507,8 @@ class Planner:
                              fc_grasps=search.fc, evaluations=search.evaluations,
                              history=result.history, interrupted=result.stopped_early,
                              viewer=viewer, top=top, chains=(chain,))
+        if write:
+            planned = _validated(planned)
         if config.out is not None and write:
             planned.write()
         return planned
@@ -530,7 +559,21 @@ class RankedGrasp:
 
 
 def _collector(config: PlanConfig) -> DiverseCollector:
-    return DiverseCollector(config.top, config.distinct)
+    k = config.top
+    if config.validate_protocol is not None:
+        from drake_grasp.validate.select import VALIDATE_CANDIDATES
+
+        k = max(k, VALIDATE_CANDIDATES)
+    return DiverseCollector(k, config.distinct)
+
+
+def _validated(planned: PlanResult) -> PlanResult:
+    """With ``config.validate_protocol``: the best distinct candidate that holds in physics."""
+    if planned.config.validate_protocol is None:
+        return planned
+    from drake_grasp.validate.select import validate_plan
+
+    return validate_plan(planned, planned.config.validate_protocol, mu=planned.config.validate_mu)
 
 
 def _ranked(kept, obj, sim_config) -> tuple[RankedGrasp, ...]:
@@ -633,6 +676,7 @@ def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, s
         chains=tuple(c["chain"] for c in chains))
     if planned.viewer is not None and best is not None:
         planned.viewer.show_grasp(planner.scene, best, mu=sim_config.mu, edges=sim_config.edges)
+    planned = _validated(planned)
     if config.out is not None:
         planned.write()
     return planned
@@ -712,6 +756,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_integer, default=PlanConfig.workers, metavar="N",
                    help="N independent annealing chains in N processes (seeds derived from "
                         "--seed), keep the best (default %(default)s)")
+    p.add_argument("--validate", nargs="?", const="dexgraspbench", metavar="PROTOCOL",
+                   help="return the best of the 10 best distinct FC grasps that holds in "
+                        "physics under PROTOCOL (dexgraspbench if omitted; gravity6, push)")
+    p.add_argument("--validate-mu", type=_finite_float, metavar="MU",
+                   help="the physics check's μ (default: the protocol's)")
     p.add_argument("--out", metavar="DIR", help="write result.json, quality.png and scene.html here")
     p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
@@ -723,7 +772,8 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
                       contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
-                      json=args.json, top=args.top, workers=args.workers)
+                      json=args.json, top=args.top, workers=args.workers,
+                      validate_protocol=args.validate, validate_mu=args.validate_mu)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -284,7 +284,8 @@ class ShakeRig:
         step = np.array([self.direction[j.name()] * self.squeeze[j.name()] for j in self.actuated])
         return q0, q0 + step
 
-    def _reset(self, grasp: PlannedGrasp) -> None:
+    def set_grasp(self, grasp: PlannedGrasp) -> None:
+        """Puts the plant in the planned state (hand joints, object at X_OH⁻¹, at rest, t = 0)."""
         plant, ctx = self.plant, self.plant_context
         missing = [j for j in self.desc.joint_names if j not in grasp.joints]
         if missing:
@@ -342,9 +343,28 @@ class ShakeRig:
 
     # ------------------------------------------------------------------ running
     def run(self, grasp: PlannedGrasp, *, record: bool = False) -> ValidationResult:
-        """Runs the protocol on one planned grasp (see the module docstring and docs/validate.md)."""
+        """Runs the protocol on one planned grasp (see the module docstring and docs/validate.md).
+
+        Args:
+            grasp: the planned palm pose and joint positions.
+            record: with a Meshcat, also record a replay of the shake: a second run in which
+                the reset directions follow each other in time (the verdict is the first run's,
+                where every reset direction restarts at the same instant, exactly).
+        """
+        result = self._simulate(grasp, replay=False)
+        if record and self.visualizer is not None and result.squeeze is not None:
+            self.visualizer.DeleteRecording()
+            self.visualizer.StartRecording()
+            try:
+                self._simulate(grasp, replay=True)
+            finally:
+                self.visualizer.StopRecording()
+                self.visualizer.PublishRecording()
+        return result
+
+    def _simulate(self, grasp: PlannedGrasp, *, replay: bool) -> ValidationResult:
         protocol, start = self.protocol, time.perf_counter()
-        self._reset(grasp)
+        self.set_grasp(grasp)
         X_WO0 = self.object_pose()
         depth = self.penetration()
         labels = protocol.directions
@@ -358,27 +378,24 @@ class ShakeRig:
                                     reason=f"initial penetration {depth * 1000:.1f} mm > "
                                            f"{limit * 1000:.1f} mm",
                                     time_s=time.perf_counter() - start, **common)
-        if record and self.visualizer is not None:
-            self.visualizer.DeleteRecording()
-            self.visualizer.StartRecording()
-        self.simulator.Initialize()
-        clock = 0.0
+        results, squeeze, reason = [], None, None
+        checks = int(round(protocol.load_duration / protocol.check_interval))
         try:
+            self.simulator.Initialize()
             self.simulator.AdvanceTo(protocol.squeeze_time)
-            clock = protocol.squeeze_time
             disp, rot = self._measure(X_WO0)
             squeeze = DirectionResult("squeeze", disp, rot, self.contact_links(),
                                       protocol.passes(disp, rot))
             saved = self.context.Clone()
-            results = []
-            for k, label in enumerate(labels):
-                if protocol.reset and k > 0:
+            for label in labels:
+                if protocol.reset:  # every direction starts from the same state and instant
+                    clock = self.context.get_time()
                     self.context.SetTimeStateAndParametersFrom(saved)
-                    self.context.SetTime(clock)
+                    if replay:
+                        self.context.SetTime(clock)
                     self.simulator.Initialize()
                 t0 = self.context.get_time()
                 self._set_force(self.mass * protocol.acceleration * np.asarray(AXES[label]))
-                checks = int(round(protocol.load_duration / protocol.check_interval))
                 worst_d = worst_r = 0.0
                 ok = True
                 for i in range(1, checks + 1):
@@ -388,22 +405,15 @@ class ShakeRig:
                     worst_d, worst_r = max(worst_d, disp), max(worst_r, rot)
                     if not protocol.passes(disp, rot):
                         ok = False
-                        if protocol.reset:
+                        if protocol.reset and not replay:
                             break
-                clock = self.context.get_time()
                 results.append(DirectionResult(label, worst_d, worst_r, self.contact_links(), ok))
-            reason = None
-        except RuntimeError as exc:  # a solver failure says nothing good about the grasp
+        except RuntimeError as exc:  # a solver failure: the grasp is not shown to hold
             log.warning("physics check failed to simulate (%s); counting it as not holding", exc)
-            done = len(results) if "results" in locals() else 0
-            results = list(results if done else [])
-            results += [DirectionResult(d, math.inf, math.inf, 0, False) for d in labels[done:]]
-            squeeze = locals().get("squeeze")
+            results += [DirectionResult(d, math.inf, math.inf, 0, False)
+                        for d in labels[len(results):]]
             reason = f"simulation failed: {str(exc).splitlines()[0]}"
         finally:
             self._set_force(np.zeros(3))
-            if record and self.visualizer is not None:
-                self.visualizer.StopRecording()
-                self.visualizer.PublishRecording()
         return ValidationResult(directions=tuple(results), squeeze=squeeze, reason=reason,
                                 time_s=time.perf_counter() - start, **common)

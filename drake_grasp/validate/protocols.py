@@ -106,7 +106,7 @@ class Protocol:
     effort_scale: float = 1.0
     squeeze_ramp: float = 0.2
     squeeze_hold: float = 0.1
-    time_step: float = 1.0e-3
+    time_step: float = 2.0e-3
 
     def validate(self) -> None:
         """Checks every field; raises InputError naming the field and the fix."""
