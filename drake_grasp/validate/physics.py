@@ -363,7 +363,7 @@ class ShakeRig:
         return result
 
     def _simulate(self, grasp: PlannedGrasp, *, replay: bool) -> ValidationResult:
-        protocol, start = self.protocol, time.perf_counter()
+        protocol, start, cpu = self.protocol, time.perf_counter(), time.process_time()
         self.set_grasp(grasp)
         X_WO0 = self.object_pose()
         depth = self.penetration()
@@ -377,7 +377,8 @@ class ShakeRig:
             return ValidationResult(directions=directions, squeeze=None,
                                     reason=f"initial penetration {depth * 1000:.1f} mm > "
                                            f"{limit * 1000:.1f} mm",
-                                    time_s=time.perf_counter() - start, **common)
+                                    time_s=time.perf_counter() - start,
+                                    cpu_s=time.process_time() - cpu, **common)
         results, squeeze, reason = [], None, None
         checks = int(round(protocol.load_duration / protocol.check_interval))
         try:
@@ -416,4 +417,5 @@ class ShakeRig:
         finally:
             self._set_force(np.zeros(3))
         return ValidationResult(directions=tuple(results), squeeze=squeeze, reason=reason,
-                                time_s=time.perf_counter() - start, **common)
+                                time_s=time.perf_counter() - start,
+                                cpu_s=time.process_time() - cpu, **common)

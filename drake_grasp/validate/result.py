@@ -54,6 +54,8 @@ class ValidationResult:
         reason: why every direction failed without being simulated, or a simulation failure;
             None normally.
         time_s: wall time of the check [s].
+        cpu_s: CPU time of the check [s] (the process's; what "per grasp on one core" means
+            on a shared machine).
         hand, object: names, for the record.
     """
 
@@ -64,6 +66,7 @@ class ValidationResult:
     initial_penetration: float
     reason: str | None
     time_s: float
+    cpu_s: float = 0.0
     hand: str = ""
     object: str = ""
 
@@ -97,6 +100,7 @@ class ValidationResult:
             "squeeze": None if self.squeeze is None else self.squeeze.to_json(),
             "directions": [d.to_json() for d in self.directions],
             "time_s": self.time_s,
+            "cpu_s": self.cpu_s,
         }
 
     def summary(self) -> str:
@@ -105,7 +109,7 @@ class ValidationResult:
         tail = f" ({self.reason})" if self.reason else ""
         return (f"{self.object} / {self.hand}: {self.protocol.name} at μ {self.protocol.mu:g}, "
                 f"mass {self.mass:.3f} kg: {self.score}/{len(self.directions)}, {verdict}{tail} "
-                f"[{self.time_s:.1f} s]")
+                f"[{self.time_s:.1f} s, CPU {self.cpu_s:.1f} s]")
 
     def table(self) -> str:
         """A terminal table: one row per direction, then the summary line."""
