@@ -377,7 +377,9 @@ class _Search:
 
 
 #: PlanConfig fields that define the scene a Planner builds; the others are per plan.
-SCENE_FIELDS = ("object", "scale", "environment", "mu", "edges", "objective", "contact_model")
+SCENE_FIELDS = tuple(f for f in ("object", "scale", "environment", "hand", "mu", "edges",
+                                 "objective", "contact_model")
+                     if f in {g.name for g in dataclasses.fields(PlanConfig)})
 
 
 class Planner:
@@ -438,6 +440,9 @@ class Planner:
                                  f"Planner built ({getattr(self.config, name)!r}); build a "
                                  "Planner for it")
         if config.workers != 1:
+            if on_grasp is not None:
+                raise InputError("on_grasp needs workers=1 (chains in other processes cannot "
+                                 "call back); use the result's top grasps instead")
             return _plan_parallel(config, planner=self, progress=progress, on_step=on_step,
                                   should_stop=should_stop)
         return self._plan(config, progress=progress, on_step=on_step, on_grasp=on_grasp,
@@ -532,9 +537,6 @@ def plan(config: PlanConfig, *, progress: bool = True, on_step: OnStep | None = 
         before returning, also when the search was stopped early.
     """
     config.validate()
-    if on_grasp is not None and config.workers != 1:
-        raise InputError("on_grasp needs workers=1 (chains in other processes cannot call "
-                         "back); use the result's top grasps instead")
     return Planner(config).plan(progress=progress, on_step=on_step, on_grasp=on_grasp,
                                 should_stop=should_stop)
 
@@ -624,7 +626,8 @@ def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, s
     """N independent chains, chain 0 in this process, the others in a spawn pool; the best wins.
 
     The winner is the chain with the least cost (ties: the lower chain index); its history is
-    the result's. ``top`` is the diverse top-K of the union of the chains' top-K lists, in chain
+    the result's. The pool uses spawn (never fork a process holding Drake), so a script that
+    calls this needs the usual ``if __name__ == "__main__":`` guard. ``top`` is the diverse top-K of the union of the chains' top-K lists, in chain
     order. ``time_s`` is the wall time of the whole search, worker start-up included.
     """
     import multiprocessing
