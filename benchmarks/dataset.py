@@ -92,6 +92,31 @@ def chain_runs(iterations, seeds):
     return rows
 
 
+def plot_chains(chains, path) -> None:
+    """Best Q_LP against wall time, N = 1 and N = 2, one line per (object, seed)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 3.8), dpi=110)
+    ax = fig.add_subplot()
+    colours = dict(zip(CHAIN_OBJECTS, ("tab:blue", "tab:orange", "tab:green")))
+    for name in CHAIN_OBJECTS:
+        for seed in sorted({c["seed"] for c in chains}):
+            pair = [next(c for c in chains if (c["object"], c["seed"], c["workers"]) ==
+                         (name, seed, n)) for n in (1, 2)]
+            ax.plot([c["time_s"] for c in pair], [c["q_lp"] for c in pair], "-",
+                    color=colours[name], alpha=0.5)
+            ax.plot(pair[0]["time_s"], pair[0]["q_lp"], "o", color=colours[name],
+                    label=f"{name}" if seed == 0 else None)
+            ax.plot(pair[1]["time_s"], pair[1]["q_lp"], "s", color=colours[name])
+    ax.set_xlabel("wall time [s] (o: N = 1, □: N = 2 chains)")
+    ax.set_ylabel("best Q_LP (lower is better)")
+    ax.set_title("plan --workers N: quality against wall time", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+
+
 def report(data, rows, chains, iterations, k) -> str:
     base = rows[0]
     lines = [
@@ -116,7 +141,7 @@ def report(data, rows, chains, iterations, k) -> str:
                      f"{rate:.2f} | {rate / r['workers']:.2f} | "
                      f"{base['wall_s'] / r['wall_s']:.2f}× | {r['peak_rss_mb']:.0f} | "
                      f"{r['load_before']} |")
-    same = all(r["files"] == base["files"] for r in rows)
+    same = data.get("identical", all(r["files"] == base["files"] for r in rows))
     lines += ["", f"Identical datasets (every `NAME.jsonl` byte for byte) across the three runs: "
               f"**{'yes' if same else 'NO'}**. FC grasps: {base['fc']} of {base['grasps']}; "
               "validated grasps/s: not measured (no physics check on main when this ran). "
@@ -185,7 +210,8 @@ def report(data, rows, chains, iterations, k) -> str:
                      and (b["object"], b["seed"]) == (a["object"], a["seed"]))
         lines += ["", f"Median best Q_LP {q1:.4f} (N = 1) → {q2:.4f} (N = 2), median wall time "
                   f"{t1:.1f} s → {t2:.1f} s; N = 2 found a better grasp in {better} of "
-                  f"{len(chains) // 2} runs (never worse: chain 0 is the N = 1 run).", ""]
+                  f"{len(chains) // 2} runs (never worse: chain 0 is the N = 1 run).", "",
+                  "![best Q_LP against wall time](parallel_search.png)", ""]
     return "\n".join(lines)
 
 
@@ -198,7 +224,18 @@ def main(argv=None) -> int:
     p.add_argument("--no-chains", action="store_true")
     p.add_argument("--chain-seeds", type=int, default=3)
     p.add_argument("--out", default=str(RESULTS / "dataset.md"))
+    p.add_argument("--report-only", action="store_true",
+                   help="rewrite the .md and the figure from the .json of an earlier run")
     args = p.parse_args(argv)
+    if args.report_only:
+        raw = json.loads(Path(args.out).with_suffix(".json").read_text())
+        rows = [dict(r, files=None) for r in raw["rows"]]
+        if raw["chains"]:
+            plot_chains(raw["chains"], Path(args.out).parent / "parallel_search.png")
+        text = report(raw, rows, raw["chains"], raw["iterations"], raw["k"])
+        Path(args.out).write_text(text + "\n", encoding="utf-8")
+        print(text)
+        return 0
     data = {"commit": commit(), "uptime_start": uptime()}
     modes = [("processes", 1, False), ("processes", 2, False)]
     if not args.no_ray:
@@ -206,10 +243,13 @@ def main(argv=None) -> int:
     rows = dataset_runs(args.iterations, args.k, modes)
     chains = [] if args.no_chains else chain_runs(args.iterations, range(args.chain_seeds))
     data["uptime_end"] = uptime()
+    data["identical"] = all(r["files"] == rows[0]["files"] for r in rows)
     text = report(data, rows, chains, args.iterations, args.k)
     Path(args.out).write_text(text + "\n", encoding="utf-8")
     raw = {"rows": [{k: v for k, v in r.items() if k != "files"} for r in rows],
-           "chains": chains, **data}
+           "chains": chains, "iterations": args.iterations, "k": args.k, **data}
+    if chains:
+        plot_chains(chains, Path(args.out).parent / "parallel_search.png")
     Path(args.out).with_suffix(".json").write_text(json.dumps(raw, indent=1) + "\n")
     print(text)
     return 0
