@@ -92,6 +92,41 @@ def chain_runs(iterations, seeds):
     return rows
 
 
+WARM_OBJECTS = ("mug", "horse")
+WARM_SEEDS = 4
+WARM_ITERATIONS = 10
+
+
+def warm_runs():
+    """The warm API: one Planner per object, several seeds, against cold plan() calls."""
+    from drake_grasp.plan import PlanConfig, Planner, plan
+
+    rows = []
+    for name in WARM_OBJECTS:
+        start = time.perf_counter()
+        planner = Planner(PlanConfig(object=name, iterations=WARM_ITERATIONS))
+        warm = []
+        for seed in range(WARM_SEEDS):
+            t = time.perf_counter()
+            r = planner.plan(seed=seed, progress=False)
+            warm.append((time.perf_counter() - t, r.q_lp))
+        warm_total = time.perf_counter() - start
+        cold = []
+        start = time.perf_counter()
+        for seed in range(WARM_SEEDS):
+            t = time.perf_counter()
+            r = plan(PlanConfig(object=name, iterations=WARM_ITERATIONS, seed=seed),
+                     progress=False)
+            cold.append((time.perf_counter() - t, r.q_lp))
+        cold_total = time.perf_counter() - start
+        rows.append({"object": name, "setup_s": planner.setup_time_s, "warm_total_s": warm_total,
+                     "cold_total_s": cold_total, "warm": warm, "cold": cold,
+                     "same_q_lp": [w[1] for w in warm] == [c[1] for c in cold]})
+        print(f"warm {name}: setup {planner.setup_time_s:.2f} s, {WARM_SEEDS} plans warm "
+              f"{warm_total:.1f} s, cold {cold_total:.1f} s", flush=True)
+    return rows
+
+
 def plot_chains(chains, path) -> None:
     """Best Q_LP against wall time, N = 1 and N = 2, one line per (object, seed)."""
     from matplotlib.figure import Figure
@@ -212,6 +247,19 @@ def report(data, rows, chains, iterations, k) -> str:
                   f"{t1:.1f} s → {t2:.1f} s; N = 2 found a better grasp in {better} of "
                   f"{len(chains) // 2} runs (never worse: chain 0 is the N = 1 run).", "",
                   "![best Q_LP against wall time](parallel_search.png)", ""]
+    if data.get("warm"):
+        lines += [f"## Warm API: one `Planner`, {WARM_SEEDS} seeds, {WARM_ITERATIONS} SA "
+                  "iterations", "",
+                  "| object | setup once [s] | per plan warm [s] | per plan cold [s] | "
+                  f"{WARM_SEEDS} plans warm [s] | {WARM_SEEDS} plans cold [s] | same grasps |",
+                  "|---|---|---|---|---|---|---|"]
+        for w in data["warm"]:
+            lines.append(f"| {w['object']} | {w['setup_s']:.2f} | "
+                         f"{statistics.median(x[0] for x in w['warm']):.2f} | "
+                         f"{statistics.median(x[0] for x in w['cold']):.2f} | "
+                         f"{w['warm_total_s']:.1f} | {w['cold_total_s']:.1f} | "
+                         f"{'yes' if w['same_q_lp'] else 'NO'} |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -242,6 +290,7 @@ def main(argv=None) -> int:
         modes.append(("ray (local)", 2, True))
     rows = dataset_runs(args.iterations, args.k, modes)
     chains = [] if args.no_chains else chain_runs(args.iterations, range(args.chain_seeds))
+    data["warm"] = warm_runs()
     data["uptime_end"] = uptime()
     data["identical"] = all(r["files"] == rows[0]["files"] for r in rows)
     text = report(data, rows, chains, args.iterations, args.k)

@@ -725,6 +725,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu", type=float, metavar="MU", help="friction coefficient (default 1.0)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="file units to metres for every mesh (default 1)")
+    d = Distinctness()
+    p.add_argument("--distinct-translation", type=float, default=d.translation, metavar="M",
+                   help="grasps whose palm origins are this close [m] ... (default %(default)s)")
+    p.add_argument("--distinct-rotation", type=float, default=d.rotation, metavar="RAD",
+                   help="... and palm orientations this close [rad] ... (default %(default)s)")
+    p.add_argument("--distinct-joints", type=float, default=d.joints, metavar="RAD",
+                   help="... and every joint this close [rad] are the same grasp "
+                        "(default %(default)s)")
     p.add_argument("--dexgraspbench", action="store_true",
                    help="also write DIR/dexgraspbench/NAME/RANK.npy per grasp")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -735,7 +743,9 @@ def config_from_args(args) -> DatasetConfig:
     return DatasetConfig(objects=tuple(args.objects), out=args.out,
                          grasps_per_object=args.grasps_per_object, seeds=tuple(args.seeds),
                          iterations=args.iterations, objective=args.objective, mu=args.mu,
-                         scale=args.scale, workers=args.workers, ray=args.ray is not None,
+                         scale=args.scale, workers=args.workers,
+                         distinct=Distinctness(args.distinct_translation, args.distinct_rotation,
+                                               args.distinct_joints), ray=args.ray is not None,
                          ray_address=args.ray or None, hand=getattr(args, "hand", None),
                          dexgraspbench=args.dexgraspbench, progress=not args.no_progress)
 
