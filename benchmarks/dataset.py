@@ -198,8 +198,8 @@ def report(data, rows, chains, iterations, k) -> str:
               f"Sum of task times {total:.1f} s, longest task {longest:.1f} s "
               f"({max(times, key=lambda n: times[n]['wall_s'])}): with 2 workers the makespan is "
               f"at least max(sum/2, longest) = {bound2:.1f} s, i.e. the speed-up of tasks per "
-              f"object is at most {one / bound2:.2f}× on these 11 objects, before any "
-              "contention for the shared cores.", "",
+              f"object is at most {total / bound2:.2f}× on these 11 objects (sum / makespan), "
+              "before any contention for the shared cores.", "",
               "## 64-core projection (on paper, from the figures above)", "",
               f"One worker makes {per_core:.2f} grasps/s here (K = {k} distinct grasps from one "
               f"{iterations}-iteration search per object, {total / len(task):.1f} s per object). "
