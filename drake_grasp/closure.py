@@ -63,15 +63,16 @@ from pydrake.solvers import (
     ClpSolver,
     EvaluatorBase,
     MathematicalProgram,
+    MathematicalProgramResult,
     SolutionResult,
     SolverOptions,
 )
 
 from drake_grasp.contacts import (
+    _SKEW_MAP,
     _check_frames,
     _check_scaling,
     _frame_rows,
-    _wrenches_into,
     cone_template,
     contact_frames,
     cross,
@@ -96,27 +97,28 @@ __all__ = [
 
 SOLVERS = {"clarabel": ClarabelSolver, "clp": ClpSolver}
 TOL16 = 1e-9  # relative margin of condition (16), see the module docstring
-_FOUND = SolutionResult.kSolutionFound
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 _UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
 _PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
 _DIRECT_MAX = 60  # above this many torques, prune each contact's sector first (measured crossover)
+_ARM_MAP_MAX = 16  # up to this many contacts, the arms' skew rows come from one matmul (_Plan16.arm_map)
 
 
 FORMS = ("primal", "dual")
 # Clarabel settings for these tiny, well-scaled LPs (6 x n*m). Iterative refinement and
 # equilibration cost ~40 % of the solve and are not needed; without them the stopping test at
 # Clarabel's 1e-8 left Q_LP off by up to 8e-6 (relative), so the gap/feasibility tolerances are
-# 1e-9; a step fraction of 0.999 saves one of ~8 iterations. Checked on the 10,000 grasps of
-# benchmarks/fc_agreement.py: the same verdict and failed step as stock Clarabel on every grasp,
-# Q_LP within 6e-8 of HiGHS. Infeasibility tolerances stay at Clarabel's defaults.
+# 1e-9. A step fraction of 0.99999 (Clarabel's default 0.99) saves about one of ~9 iterations
+# and lands the last step closer to the optimum than 0.999 did (Q_LP within 1.4e-8 of HiGHS on
+# 400 random grasps against 1.5e-8). Checked on the 10,000 grasps of benchmarks/fc_agreement.py:
+# the same verdicts as the hull test. Infeasibility tolerances stay at Clarabel's defaults.
 CLARABEL_OPTIONS = {
     "iterative_refinement_enable": False,
     "equilibrate_enable": False,
     "tol_gap_abs": 1e-9,
     "tol_gap_rel": 1e-9,
     "tol_feas": 1e-9,
-    "max_step_fraction": 0.999,
+    "max_step_fraction": 0.99999,
 }
 
 
@@ -267,6 +269,109 @@ def _sector_extremes(t: np.ndarray, d: np.ndarray) -> np.ndarray:
     return np.concatenate(kept, axis=0)
 
 
+class _Plan16:
+    """Index arrays for :func:`_structured_16` with n contacts, m edges, reduction contact k.
+
+    Attributes:
+        others: (c,) the contacts other than k, c = n - 1.
+        arm_map: (3n, 9n) maps the points to the skew rows of the arms d_i = p_i - p_k.
+        arms: (n, 3) where d_i sits in those rows.
+        torques: (c*m*3,) flat indices into W (n, m, 6) of their torques t_ij.
+        faces: (2, c*m, 3) flat indices into W of t_ij and of the next edge's force v_i,j+1.
+        previous: (c*m,) index of edge j-1 of the same contact, for every (i, j).
+        extreme_pairs: (2, 2, 3, P) flat indices into E (2c, 3), the two bounding torques of each
+            contact (rows 2r, 2r+1), giving the candidate normals e_a × e_b (see
+            :func:`_flat_cross_indices`) for the pair of each contact and all pairs across contacts.
+    """
+
+    __slots__ = ("m", "others", "arm_map", "arms", "torques", "faces", "previous", "extreme_pairs")
+
+    def __init__(self, n: int, m: int, k: int):
+        self.m = m
+        self.others = np.r_[0:k, k + 1:n]
+        # points.ravel() @ arm_map = the rows d_i × e_c (flattened (n, 3, 3)) of d_i = p_i - p_k;
+        # one small matmul for few contacts, None (two steps) for many (the map grows as n²)
+        self.arm_map = None
+        if n <= _ARM_MAP_MAX:
+            self.arm_map = np.zeros((3 * n, 9 * n))
+            for i in range(n):
+                self.arm_map[3 * i:3 * i + 3, 9 * i:9 * i + 9] += _SKEW_MAP
+                self.arm_map[3 * k:3 * k + 3, 9 * i:9 * i + 9] -= _SKEW_MAP
+        self.arms = 9 * np.arange(n)[:, None] + np.array([5, 6, 1])  # d_i from those rows
+        c = len(self.others)
+        edge = np.arange(m)
+        rows = (self.others[:, None] * m + edge).reshape(-1)
+        following = (self.others[:, None] * m + (edge + 1) % m).reshape(-1)
+        self.torques = (6 * rows[:, None] + np.arange(3, 6)).reshape(-1)
+        self.faces = np.stack([self.torques.reshape(-1, 3), 6 * following[:, None] + np.arange(3)])
+        flat = np.arange(c * m)
+        self.previous = flat - flat % m + (flat - 1) % m
+        first, second = [], []
+        for r in range(c):
+            first.append(2 * r)
+            second.append(2 * r + 1)
+            for s in range(r + 1, c):
+                for a in (2 * r, 2 * r + 1):
+                    first += [a, a]
+                    second += [2 * s, 2 * s + 1]
+        i1, j1, i2, j2 = _flat_cross_indices(np.array(first, dtype=int), np.array(second, dtype=int))
+        self.extreme_pairs = np.stack([np.stack([i1, j1]), np.stack([i2, j2])])
+
+
+def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: float) -> bool | None:
+    """Condition (16) from each contact's torque sector; None when a sector is degenerate.
+
+    The torques of contact i, t_ij = d_i × v_ij, are the cone's edges seen along d_i: they lie
+    in the plane ⊥ d_i and fill it when ±d_i is inside the (linearized) cone, else span a
+    pointed sector bounded by the two silhouette edges. Both follow from the sides of d_i on
+    the cone's faces, h_ij = d_i · (v_ij × v_i,j+1) = t_ij · v_i,j+1: all of one sign = the
+    whole plane; otherwise edge j bounds the sector iff faces j-1 and j have opposite signs.
+
+    * If some contact's torques fill its plane, cone(T) = R³ iff the others' torques lie
+      strictly on both sides of that plane: one candidate normal, u = d_i.
+    * If every sector is pointed, cone(T) is spanned by the 2c bounding torques, so the
+      candidate planes are those through two of them (u = e_a × e_b): 3 + 4·C(c, 2) normals
+      instead of the all-pairs test's 3c + m²·C(c, 2).
+
+    Each candidate is tested on every torque with the margin of :func:`_positively_span`, so
+    the verdict is that of the all-pairs test. ``skew`` holds the arms d_i as the flattened
+    rows d_i × e_c (:meth:`ForceClosureLP._fill`). A sector with a face within 1e-12 (relative)
+    of d_i (d_i on the cone's boundary: a half plane, or a vanishing arm) returns None: the
+    caller then runs the all-pairs test.
+    """
+    X = W_flat[plan.faces]
+    T = X[0]  # (c*m, 3) the others' torques
+    h = np.vecdot(T, X[1]).reshape(-1, plan.m)
+    low, high = h.min(axis=1).tolist(), h.max(axis=1).tolist()
+    eps = 1e-12 * max(max(high), -min(low))
+    if not eps > 0.0:
+        return None
+    scale = float(np.abs(T).max())
+    for r, (lo, hi) in enumerate(zip(low, high)):
+        if lo > eps or hi < -eps:  # contact r's torques fill the plane ⊥ d_r
+            u = skew[plan.arms[plan.others[r]]]  # d_r
+            p = T @ u
+            margin = math.sqrt(float(np.vecdot(u, u))) * (tol * scale)
+            return float(p.max()) > margin and float(-p.min()) > margin
+        if not (lo < -eps and hi > eps):
+            return None
+    side = (h > 0.0).view(np.int8).reshape(-1)
+    bounds = np.flatnonzero(side - side[plan.previous])  # two per contact, in contact order
+    if bounds.size != 2 * len(low):
+        return None
+    X = T[bounds].reshape(-1)[plan.extreme_pairs]
+    prod = X[:, 0] * X[:, 1]
+    U = prod - prod[::-1]  # (2, 3, P): u = e_a × e_b and -u
+    side = np.matmul(T, U).max(axis=1).min(axis=0)  # the less-occupied side of each plane
+    norm = np.sqrt(np.vecdot(U[0], U[0], axis=0))
+    if float(norm.min()) > 1e-12 * scale * scale:  # no two bounding torques parallel (the rule)
+        return not (side <= norm * (tol * scale)).any()
+    keep = norm > 1e-12 * scale * scale
+    if ((side <= norm * (tol * scale)) & keep).any():
+        return False
+    return bool(keep.any())
+
+
 def condition_16(torques: np.ndarray, arms: np.ndarray | None = None, tol: float = TOL16) -> bool:
     """Condition (16): the origin lies strictly inside conv(t_ij), i.e. the t_ij span R³ positively.
 
@@ -360,12 +465,18 @@ class ForceClosureLP:
         self._W = np.zeros((self.n, self.m, 6))
         self._W_flat = self._W.reshape(-1)
         self._weights = {}  # reduction contact k -> cost weights f (n on contact k, 1 elsewhere)
-        self._torques = {}  # reduction contact k -> flat indices of the other contacts' torques in W
+        self._plans = {}  # reduction contact k -> _Plan16
         self.prog = MathematicalProgram()
+        self._result = MathematicalProgramResult()  # filled in place by every solve
         if form == "primal":
             self.x = self.prog.NewContinuousVariables(size, "x")
             self._eq = self.prog.AddLinearEqualityConstraint(np.zeros((6, size)), np.zeros(6), self.x).evaluator()
-            self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
+            if solver == "clarabel":
+                # x >= 0 as one linear constraint: Drake gives Clarabel one nonnegative cone of size
+                # n*m instead of n*m cones of size 1 (one per bounded variable): ~5 us less per solve.
+                self.prog.AddLinearConstraint(np.eye(size), np.zeros(size), np.full(size, np.inf), self.x)
+            else:  # Clp takes bounds as column bounds, cheaper than rows
+                self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
             self._cost = self.prog.AddLinearCost(np.ones(size), 0.0, self.x).evaluator()
             self._b = np.zeros(6)
             self._k = None
@@ -388,17 +499,22 @@ class ForceClosureLP:
             self._weights[k] = f
         return f
 
-    def _condition_16(self, k: int, d: np.ndarray) -> bool:
-        """Condition (16) on the torques in W of every contact but k."""
-        n, m = self.n, self.m
+    def _plan(self, k: int) -> "_Plan16":
+        plan = self._plans.get(k)
+        if plan is None:
+            plan = self._plans[k] = _Plan16(self.n, self.m, k)
+        return plan
+
+    def _condition_16(self, k: int, skew: np.ndarray) -> bool:
+        """Condition (16) on the torques in W of every contact but k (see :func:`_structured_16`)."""
+        plan = self._plan(k)
+        verdict = _structured_16(self._W_flat, skew, plan, TOL16)
+        if verdict is not None:
+            return verdict
+        n, m = self.n, self.m  # a contact's sector is degenerate (a half plane, a vanishing arm): all pairs
         if (n - 1) * m > _DIRECT_MAX:
-            others = np.r_[0:k, k + 1:n]
-            return condition_16(self._W[others, :, 3:], d[others])
-        index = self._torques.get(k)
-        if index is None:
-            rows = np.r_[0:k * m, (k + 1) * m:n * m]
-            index = self._torques[k] = (6 * rows[:, None] + np.arange(3, 6)).reshape(-1)
-        return _positively_span(self._W_flat[index].reshape(-1, 3), TOL16, _contact_pair_indices(n - 1, m))
+            return condition_16(self._W[plan.others, :, 3:], skew[plan.arms[plan.others]])
+        return _positively_span(self._W_flat[plan.torques].reshape(-1, 3), TOL16, _contact_pair_indices(n - 1, m))
 
     def solve(
         self,
@@ -451,8 +567,8 @@ class ForceClosureLP:
         if n < 3:
             return ForceClosureResult(False, math.inf, False, "too_few_contacts", "not_solved", self.solver,
                                       time.perf_counter() - start)
-        F, d = self._fill(points, normals, mu, k, scaling, frames)
-        if not self._condition_16(k, d):
+        F, skew = self._fill(points, normals, mu, k, scaling, frames)
+        if not self._condition_16(k, skew):
             return ForceClosureResult(False, math.inf, False, "condition_16", "not_solved", self.solver,
                                       time.perf_counter() - start)
         return self._run_lp(k, F[k, 2], start)
@@ -460,40 +576,53 @@ class ForceClosureLP:
     # The three steps of solve(), separate so that benchmarks/fc_test.py can time each one.
 
     def _fill(self, points, normals, mu, k, scaling, frames) -> tuple[np.ndarray, np.ndarray]:
-        """Fills W with [v_ij, t_ij]; returns the frame rows (n, 3, 3) and the scaled arms d_i (n, 3)."""
+        """Fills W with [v_ij, t_ij] (torques about p_k, scaled); returns the frame rows (n, 3, 3)
+        and the flattened skew rows (9n,) of the scaled arms d_i (see :class:`_Plan16`)."""
         F = _frame_rows(normals) if frames is None else np.asarray(frames, dtype=float).transpose(0, 2, 1)
-        d = points - points[k]
+        arm_map = self._plan(k).arm_map
+        if arm_map is not None:
+            skew = points.reshape(-1) @ arm_map
+        else:
+            skew = ((points - points[k]) @ _SKEW_MAP).reshape(-1)
         # Scaling the torque rows changes neither the LP's optimum nor (16); scale them to O(1)
-        # whatever the units and r, so that Clarabel needs no equilibration.
-        size = float(np.abs(d).max())
+        # whatever the units and r, so that Clarabel needs no equilibration. Every |d_ic| is in
+        # the skew rows with both signs, so their max is the largest |d_ic|.
+        size = float(skew.max())
         if size > 0.0:
-            d *= 1.0 / size
-        _wrenches_into(self._W, cone_template(self.m, mu, scaling), F, d)  # t_kj = 0 since d_k = 0
-        return F, d
+            skew *= 1.0 / size
+        W = self._W
+        np.matmul(cone_template(self.m, mu, scaling), F, out=W[:, :, :3])  # v_i = S R_iᵀ
+        np.matmul(W[:, :, :3], skew.reshape(-1, 3, 3), out=W[:, :, 3:])  # t_ij = d_i × v_ij (0 for k)
+        return F, skew
 
     def _run_lp(self, k: int, z: np.ndarray, start: float) -> ForceClosureResult:
         """Updates the program for reduction contact k (unit inward normal z) and solves it."""
-        if self.form == "dual":
-            self._con.UpdateCoefficients(self._W_flat.reshape(-1, 6), self._lower, self._weights_for(k))
-            self._c[:3] = z  # min z·y_f = -max bᵀy
-            self._cost.UpdateCoefficients(self._c, 0.0)
-        else:
-            self._b[:3] = -z
+        result = self._result
+        if self.form == "primal":
+            np.negative(z, out=self._b[:3])
             self._eq.UpdateCoefficients(self._W_flat.reshape(-1, 6).T, self._b)
             if k != self._k:
                 self._cost.UpdateCoefficients(self._weights_for(k), 0.0)
                 self._k = k
-        result = self._solver.Solve(self.prog, None, self._options)
-        status = result.get_solution_result()
-        if status == _FOUND:
-            if self.form == "dual":
-                q, x = -result.get_optimal_cost(), -result.GetDualSolution(self._con_binding)
-            else:
-                q, x = result.get_optimal_cost(), result.get_x_val()
-            return ForceClosureResult(True, float(q), True, None, "kSolutionFound", self.solver,
-                                      time.perf_counter() - start, x)
-        if (status in _UNBOUNDED) if self.form == "dual" else (status in _INFEASIBLE):
-            name = "kInfeasibleConstraints" if self.form == "dual" else _status_name(status)
+            self._solver.Solve(self.prog, None, self._options, result)
+            if result.is_success():
+                return ForceClosureResult(True, result.get_optimal_cost(), True, None, "kSolutionFound", self.solver,
+                                          time.perf_counter() - start, result.get_x_val())
+            status = result.get_solution_result()
+            infeasible = status in _INFEASIBLE
+            name = _status_name(status)
+        else:
+            self._con.UpdateCoefficients(self._W_flat.reshape(-1, 6), self._lower, self._weights_for(k))
+            self._c[:3] = z  # min z·y_f = -max bᵀy
+            self._cost.UpdateCoefficients(self._c, 0.0)
+            self._solver.Solve(self.prog, None, self._options, result)
+            if result.is_success():
+                return ForceClosureResult(True, -result.get_optimal_cost(), True, None, "kSolutionFound", self.solver,
+                                          time.perf_counter() - start, -result.GetDualSolution(self._con_binding))
+            status = result.get_solution_result()
+            infeasible = status in _UNBOUNDED
+            name = "kInfeasibleConstraints"
+        if infeasible:
             return ForceClosureResult(False, math.inf, True, "lp_infeasible", name, self.solver,
                                       time.perf_counter() - start)
         raise SolverError(f"{self.solver} ended with {_status_name(status)} on the FC LP (n={self.n}, m={self.m}, "
