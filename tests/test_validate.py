@@ -307,3 +307,41 @@ def test_plan_validate_records_the_check(tmp_path):
     assert v["holds"] == (v["check"]["score"] == 6)
     best_rank = v["chosen_rank"] - 1
     assert data["best"]["X_FH"] == data["top"][best_rank]["X_FH"]
+
+
+def test_cli_meshcat_writes_the_replay(tmp_path, pinch):
+    result = write_result(tmp_path / "result.json", pinch)
+    run = subprocess.run([sys.executable, "-m", "drake_grasp.validate", str(result),
+                          "--protocol", "push", "--meshcat"], capture_output=True, text=True,
+                         timeout=600, stdin=subprocess.DEVNULL)
+    assert run.returncode == 0, run.stderr
+    assert "Meshcat: http://localhost:" in run.stderr or "127.0.0.1" in run.stderr
+    html = (tmp_path / "validation.html").read_text()
+    assert "animation" in html and len(html) > 100_000  # the meshes and the recorded frames
+    assert json.loads((tmp_path / "validation.json").read_text())["protocol"]["name"] == "push"
+
+
+# ------------------------------------------------------------------ other hands
+
+
+def test_parallel_gripper_pinch_of_the_cube_holds(cube):
+    gripper = load_hand_description("gripper")  # two prismatic fingers, 70 N
+    X_OH = palm_below(0.045)  # the cube's centre between the pads (45 mm above the palm face)
+    touch = 0.025 - 0.0002  # each pad 0.2 mm into its face
+    grasp = PlannedGrasp(X_OH, {"left_finger_joint": touch, "right_finger_joint": touch})
+    assert closing_directions(gripper) == {"left_finger_joint": -1.0, "right_finger_joint": -1.0}
+    for name in ("dexgraspbench", "gravity6"):
+        res = ShakeRig(gripper, cube, get_protocol(name).with_overrides(mu=0.6)).run(grasp)
+        assert res.holds, res.table()
+    far = PlannedGrasp(palm_below(0.3), {"left_finger_joint": 0.04, "right_finger_joint": 0.04})
+    assert ShakeRig(gripper, cube, PROTOCOLS["gravity6"].with_overrides(mu=0.6)).run(far).score == 0
+
+
+def test_shadow_hand_rig_builds_and_an_untouched_object_falls(cube):
+    shadow = load_hand_description("shadow")  # 24 joints, couplings, convex-mesh collision
+    rig = ShakeRig(shadow, cube, PROTOCOLS["dexgraspbench"])
+    assert len(rig.actuated) == len(shadow.joint_names)
+    assert any(v != 0 for v in rig.direction.values())
+    joints = shadow.open_joints([p.lower for p in shadow.preshape])
+    res = rig.run(PlannedGrasp(palm_below(0.4), joints))
+    assert res.score == 0 and all(d.contacts == 0 for d in res.directions)

@@ -353,6 +353,12 @@ class ShakeRig:
         """
         result = self._simulate(grasp, replay=False)
         if record and self.visualizer is not None and result.squeeze is not None:
+            p_WO = np.linalg.inv(np.asarray(grasp.X_OH, dtype=float))[:3, 3]
+            target, reach = 0.5 * p_WO, float(self.obj.radius) + 0.06
+            self.meshcat.SetCameraPose(target + 2.2 * reach * np.array([0.55, -0.7, 0.45]),
+                                       target)
+            self.meshcat.SetProperty("/Grid", "visible", False)
+            self.meshcat.SetProperty("/Axes", "visible", False)
             self.visualizer.DeleteRecording()
             self.visualizer.StartRecording()
             try:
