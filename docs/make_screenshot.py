@@ -20,9 +20,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from drake_grasp.paths import REPO_ROOT
 from drake_grasp.viz import GraspViewer, screenshot_html, write_scene_html
 
+REPO_ROOT = Path(__file__).resolve().parent.parent
 OUT = REPO_ROOT / "docs" / "screenshot.png"
 
 

@@ -73,6 +73,8 @@ from drake_grasp.contacts import (
     _check_frames,
     _check_scaling,
     _frame_rows,
+    check_edges,
+    check_mu,
     cone_template,
     contact_frames,
     cross,
@@ -126,9 +128,22 @@ def _solver_options(instance, values: dict) -> SolverOptions | None:
     """One SolverOptions object for ``{name: value}``, built once per program (None if empty)."""
     if not values:
         return None
+    if not isinstance(values, dict) or not all(isinstance(k, str) for k in values):
+        raise InputError(f"solver_options must be a dict {{name: value}}, got {values!r}")
     options = SolverOptions()
-    for name, value in values.items():
-        options.SetOption(instance.solver_id(), name, value)
+    try:
+        for name, value in values.items():
+            options.SetOption(instance.solver_id(), name, value)
+        # Drake checks option names and types only when solving: try them on a 1-variable LP
+        # here, so a typo is an InputError at construction, not a RuntimeError mid-search.
+        trial = MathematicalProgram()
+        x = trial.NewContinuousVariables(1)
+        trial.AddLinearConstraint(x[0] >= 0)
+        trial.AddLinearCost(x[0])
+        instance.Solve(trial, None, options)
+    except (RuntimeError, TypeError) as exc:
+        raise InputError(f"bad solver_options for {instance.solver_id().name()}: "
+                         f"{str(exc).splitlines()[0]}") from None
     return options
 
 
@@ -452,8 +467,9 @@ class ForceClosureLP:
 
     def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None, *,
                  form: str = "primal"):
-        if n < 1 or m < 3:
-            raise InputError(f"ForceClosureLP needs n >= 1 and m >= 3, got n={n}, m={m}")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise InputError(f"ForceClosureLP needs an integer n >= 1 contacts, got n={n!r}")
+        check_edges(m, "m (cone edges)")
         if form not in FORMS:
             raise InputError(f"form must be one of {FORMS}, got {form!r}")
         self.n, self.m, self.solver, self.form = int(n), int(m), solver, form
@@ -666,6 +682,8 @@ def force_closure(
         A :class:`ForceClosureResult`.
     """
     if validate:
+        check_mu(mu)
+        check_edges(edges)
         points, normals = validate_contacts(points, normals, mu, edges, radius=radius)
     n = len(points)
     key = (n, int(edges), solver, form)

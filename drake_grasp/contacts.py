@@ -38,8 +38,12 @@ from drake_grasp.errors import InputError
 
 __all__ = [
     "EDGE_SCALINGS",
+    "MAX_EDGES",
+    "MAX_MU",
     "CentralAxis",
     "central_axis",
+    "check_edges",
+    "check_mu",
     "cone_template",
     "contact_frames",
     "cross",
@@ -49,6 +53,17 @@ __all__ = [
 ]
 
 EDGE_SCALINGS = ("normal", "unit")
+
+#: Largest number m of cone edges accepted. At m = 64 the inscribed m-gon is within 0.12 % of
+#: the circular cone (1 - cos(π/m)); beyond it only the cost grows: r_ball's 6-D hull of the
+#: n·m primitive wrenches takes 2.5 s at 4 contacts × 64 edges, 35 s at 4 × 128, and its
+#: memory has no bound (m = 1000 grew a plan to 14.9 GB).
+MAX_EDGES = 64
+#: Largest friction coefficient accepted. Physical coefficients stay below about 2 (rubber on
+#: rough surfaces); at μ = 10 the cone is within 6° of the tangent plane, so nothing larger
+#: changes a verdict, while it scales the LP's edge coefficients by μ (eq. 2) toward values
+#: the interior-point solver no longer solves reliably.
+MAX_MU = 10.0
 
 # Row c of the skew table is a × e_c for a = (a0, a1, a2): component l equals
 # _SKEW_SIGN[c, l] * a[_SKEW_INDEX[c, l]]. Used for z × e_k (the y axis) and for the rows
@@ -107,8 +122,8 @@ def validate_contacts(points, normals=None, mu=None, edges=None, *, radius=None)
     Args:
         points: (n, 3) contact points p_OC [m].
         normals: (n, 3) inward normals n_OC (any nonzero length), or None to skip.
-        mu: friction coefficient, must be finite and > 0, or None to skip.
-        edges: number m of cone edges, an integer >= 3, or None to skip.
+        mu: friction coefficient in (0, MAX_MU], or None to skip.
+        edges: number m of cone edges, an integer in [3, MAX_EDGES], or None to skip.
         radius: torque radius [m], finite and > 0, or None to skip.
 
     Returns:
@@ -117,14 +132,14 @@ def validate_contacts(points, normals=None, mu=None, edges=None, *, radius=None)
     Raises:
         InputError: naming the first bad value and how to fix it.
     """
-    p = np.asarray(points, dtype=float)
+    p = _float_array(points, "points")
     if p.ndim != 2 or p.shape[1] != 3:
         raise InputError(f"points must have shape (n, 3), got {p.shape}; pass one [x, y, z] per contact")
     if not np.all(np.isfinite(p)):
         raise InputError("points contain NaN or inf; every contact point must be finite")
     nrm = None
     if normals is not None:
-        nrm = np.asarray(normals, dtype=float)
+        nrm = _float_array(normals, "normals")
         if nrm.shape != p.shape:
             raise InputError(f"normals must have the shape of points {p.shape}, got {nrm.shape}; pass one normal per contact")
         if not np.all(np.isfinite(nrm)):
@@ -134,15 +149,40 @@ def validate_contacts(points, normals=None, mu=None, edges=None, *, radius=None)
         if bad.size:
             raise InputError(f"normal {int(bad[0])} has zero length; give a nonzero inward normal for each contact")
     if mu is not None:
-        if not isinstance(mu, (int, float, np.floating, np.integer)) or not math.isfinite(mu) or mu <= 0:
-            raise InputError(f"mu must be a finite number > 0, got {mu!r}")
+        check_mu(mu)
     if edges is not None:
-        if isinstance(edges, bool) or not isinstance(edges, (int, np.integer)) or edges < 3:
-            raise InputError(f"edges (m) must be an integer >= 3, got {edges!r}")
+        check_edges(edges)
     if radius is not None:
         if not isinstance(radius, (int, float, np.floating, np.integer)) or not math.isfinite(radius) or radius <= 0:
             raise InputError(f"radius must be a finite number > 0 [m], got {radius!r}")
     return p, nrm
+
+
+def check_mu(mu, name: str = "mu") -> float:
+    """The friction coefficient as a float; InputError unless a number in (0, MAX_MU]."""
+    if (isinstance(mu, bool) or not isinstance(mu, (int, float, np.floating, np.integer))
+            or not math.isfinite(mu) or not 0 < mu <= MAX_MU):
+        raise InputError(f"{name} must be a number in (0, {MAX_MU:g}] (the Coulomb friction "
+                         f"coefficient; the paper uses 1.0, physical values stay below ~2), "
+                         f"got {mu!r}")
+    return float(mu)
+
+
+def check_edges(edges, name: str = "edges (m)") -> int:
+    """The number of cone edges as an int; InputError unless an integer in [3, MAX_EDGES]."""
+    if isinstance(edges, bool) or not isinstance(edges, (int, np.integer)) or not 3 <= edges <= MAX_EDGES:
+        raise InputError(f"{name} must be an integer in [3, {MAX_EDGES}] (friction-cone sides; the "
+                         f"paper uses 8; {MAX_EDGES} is within 0.12 % of the circular cone and more only "
+                         f"makes r_ball's 6-D hull explode), got {edges!r}")
+    return int(edges)
+
+
+def _float_array(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers, (n, 3) [x, y, z] per contact; got "
+                         f"{type(value).__name__} {str(value)[:40]}") from None
 
 
 def _check_scaling(scaling: str) -> None:

@@ -13,9 +13,12 @@ on disk, keyed by a hash of the scaled mesh (vertices and faces in F) and the de
 parameters:
 
 * ``objects/pieces/<name>-<key>.npz`` holds the committed pieces of the shipped objects
-  (written by ``objects/make_objects.py``), so a clean clone never runs CoACD for them;
-* new entries go to ``$DRAKE_GRASP_CACHE`` if set, else ``objects/.cache/`` for meshes under
-  ``objects/``, else ``$XDG_CACHE_HOME/drake_grasp`` (``~/.cache/drake_grasp``).
+  (written by ``objects/make_objects.py``, installed with the package), so neither a clean
+  clone nor an installed package runs CoACD for them;
+* new entries go to the user's cache: ``$DRAKE_GRASP_CACHE`` if set, else
+  ``$XDG_CACHE_HOME/drake_grasp`` (``~/.cache/drake_grasp``); never into the package's
+  folder (site-packages). A cache that cannot be written is used read-only: one warning,
+  then the pieces are recomputed on each run.
 
 Entries are written atomically (temporary file, then ``os.replace``), so an error or an
 interrupt never leaves a partial one.
@@ -75,6 +78,8 @@ class DecompositionParams:
     max_ch_vertex: int = 64
     mcts_iterations: int = 100
     seed: int = 0
+    max_faces: int = 10_000
+    preprocess_resolution: int = 50
 
     def key_text(self) -> str:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)
@@ -133,32 +138,63 @@ def shipped_names() -> list[str]:
     return sorted(p.stem for p in OBJECTS_DIR.glob("*.obj"))
 
 
+def _environment_names() -> set[str]:
+    return {e for _, envs in SCENES.values() for e in envs}
+
+
 def resolve_mesh_path(name_or_path: str | os.PathLike) -> pathlib.Path:
     """The file of a shipped name (``"plane"``, ``"plane.obj"``) or an existing path.
 
     Raises:
-        MeshError: neither an existing file nor a shipped name; the message lists the names.
+        InputError: not a string or path.
+        MeshError: neither an existing file nor a shipped name (the message lists the shipped
+            objects), or a directory.
     """
+    if not isinstance(name_or_path, (str, os.PathLike)) or not str(name_or_path).strip():
+        raise InputError(f"expected a mesh file path, a shipped object name or a trimesh.Trimesh, "
+                         f"got {_describe(name_or_path)}")
     path = pathlib.Path(name_or_path).expanduser()
     if path.is_file():
         return path.resolve()
+    if path.is_dir():
+        raise MeshError(f"{str(name_or_path)!r} is a directory; give one mesh file in it "
+                        f"({'/'.join(s.lstrip('.').upper() for s in MESH_SUFFIXES[:5])})")
     if path.parent == pathlib.Path("."):
         for candidate in (OBJECTS_DIR / path.name, OBJECTS_DIR / f"{path.name}.obj"):
             if candidate.is_file():
                 return candidate
+    environments = _environment_names()
+    objects = [n for n in shipped_names() if n not in environments]
     raise MeshError(f"no mesh file or shipped object named {str(name_or_path)!r}; give a path "
-                    f"to an OBJ/STL/PLY/OFF/GLB file or one of: {', '.join(shipped_names())}")
+                    f"to an OBJ/STL/PLY/OFF/GLB file or one of: {', '.join(objects)}")
+
+
+def _refuse_non_surface(source) -> None:
+    if isinstance(source, (trimesh.PointCloud, trimesh.Scene)):
+        raise MeshError(f"a trimesh.{type(source).__name__} is not a surface mesh; pass a "
+                        "trimesh.Trimesh (from a Scene: scene.dump(concatenate=True))")
+
+
+def _describe(value) -> str:
+    """A short description of a bad argument: its type and, if short, its value."""
+    text = repr(value)
+    return f"{type(value).__name__} {text}" if len(text) <= 40 else type(value).__name__
 
 
 def _load_raw(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces exactly as trimesh parses them (no processing)."""
     if path.stat().st_size == 0:
         raise MeshError(f"mesh file {str(path)!r} is empty; export the mesh again")
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise MeshError(f"{str(path)!r} is not a mesh format drake_grasp reads; convert it to "
+                        f"one of {', '.join(MESH_SUFFIXES)}")
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
-        raise MeshError(f"cannot read {str(path)!r} as a mesh ({type(exc).__name__}: {exc}); "
-                        f"use one of {', '.join(MESH_SUFFIXES)}") from exc
+        raise MeshError(f"cannot parse {str(path)!r} as {suffix[1:].upper()} "
+                        f"({type(exc).__name__}: {exc}); the file is damaged or has non-numeric "
+                        "entries (e.g. 'nan' in a face): export it again") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(f"{str(path)!r} holds no triangle mesh ({type(loaded).__name__}); "
                         "give a file with faces")
@@ -181,12 +217,14 @@ def read_mesh(source: str | os.PathLike | trimesh.Trimesh, scale: float = 1.0,
         MeshError: missing or unreadable file, no faces, non-finite vertices, bad indices.
         InputError: ``scale`` not a positive finite number.
     """
-    if not (np.isscalar(scale) and np.isfinite(scale) and scale > 0):
+    if not (isinstance(scale, (int, float, np.integer, np.floating)) and not isinstance(scale, bool)
+            and np.isfinite(scale) and scale > 0):
         raise InputError(f"scale={scale!r} must be a positive finite number (e.g. 0.001 for mm)")
     if isinstance(source, trimesh.Trimesh):
         label = "the given mesh"
         vertices, faces = np.array(source.vertices, float), np.array(source.faces)
     else:
+        _refuse_non_surface(source)
         path = resolve_mesh_path(source)
         label = repr(str(path))
         vertices, faces = _load_raw(path)
@@ -215,14 +253,31 @@ def read_mesh(source: str | os.PathLike | trimesh.Trimesh, scale: float = 1.0,
             LOGGER.warning("%s was not watertight (%d open edges); filled its holes, it is "
                            "watertight now", label, open_before)
     if not mesh.is_watertight:
-        LOGGER.warning("%s is not watertight (%d open edges); the centre of mass is the surface "
-                       "centroid and the volume is approximate", label, _open_edges(mesh))
+        LOGGER.warning("%s is not watertight (%s); the centre of mass is the surface "
+                       "centroid and the volume is approximate", label, _defects(mesh))
     return mesh
 
 
-def _open_edges(mesh: trimesh.Trimesh) -> int:
+def _edge_uses(mesh: trimesh.Trimesh) -> np.ndarray:
     _, n = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
-    return int((n == 1).sum())
+    return n
+
+
+def _open_edges(mesh: trimesh.Trimesh) -> int:
+    return int((_edge_uses(mesh) == 1).sum())
+
+
+def _defects(mesh: trimesh.Trimesh) -> str:
+    """Why a mesh is not watertight: open edges, edges of > 2 faces, or inconsistent winding."""
+    uses = _edge_uses(mesh)
+    parts = []
+    if (open_ := int((uses == 1).sum())):
+        parts.append(f"{open_} open edges")
+    if (shared := int((uses > 2).sum())):
+        parts.append(f"{shared} edges shared by more than two faces")
+    if not parts:
+        parts.append("inconsistent face winding")
+    return ", ".join(parts)
 
 
 def _check_units(mesh: trimesh.Trimesh, label: str, scale: float) -> None:
@@ -239,6 +294,39 @@ def _check_units(mesh: trimesh.Trimesh, label: str, scale: float) -> None:
                         guesses[0])
     raise UnitsError(f"{label} is {size:.4g} m across at scale {scale:g}, {side}: probably in "
                      f"{unit}; pass --scale {scale * factor:g} (scale={scale * factor:g})")
+
+
+def _check_one_body(mesh: trimesh.Trimesh, label: str) -> None:
+    """Refuses a grasped object made of separate bodies (an environment may have many).
+
+    A grasp is planned on one rigid object; two parts that do not touch would be held as if
+    welded together. Connected components whose bounding boxes overlap count as one body
+    (CAD exports often keep touching or interpenetrating shells apart), so only parts with
+    space between them are refused.
+    """
+    if mesh.body_count <= 1:
+        return
+    parts = mesh.split(only_watertight=False)
+    lo = np.array([p.bounds[0] for p in parts])
+    hi = np.array([p.bounds[1] for p in parts])
+    group = list(range(len(parts)))
+
+    def root(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    overlap = np.all((lo[:, None] <= hi[None] + 1e-9) & (lo[None] <= hi[:, None] + 1e-9), axis=2)
+    for i, j in zip(*np.nonzero(np.triu(overlap, 1))):
+        group[root(i)] = root(j)
+    bodies = len({root(i) for i in range(len(parts))})
+    if bodies > 1:
+        areas = np.array([p.area for p in parts])
+        raise MeshError(f"{label} holds {bodies} separate bodies (the largest has "
+                        f"{100 * areas.max() / areas.sum():.0f} % of the surface); a grasp needs "
+                        "one rigid object: keep one body (trimesh: mesh.split()) and pass the "
+                        "others as --environment")
 
 
 def _centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -290,13 +378,29 @@ def pieces_key(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> str:
 
 
 def default_cache_dir(source: pathlib.Path | None = None) -> pathlib.Path:
-    """Where new pieces go: $DRAKE_GRASP_CACHE, objects/.cache/, or ~/.cache/drake_grasp."""
+    """Where new pieces go: ``$DRAKE_GRASP_CACHE``, else ``$XDG_CACHE_HOME/drake_grasp``.
+
+    The same for every mesh (``source`` is accepted for compatibility and ignored): the
+    package's own folder may be site-packages, which is not the user's to write.
+    """
     if os.environ.get("DRAKE_GRASP_CACHE"):
         return pathlib.Path(os.environ["DRAKE_GRASP_CACHE"]).expanduser()
-    if source is not None and OBJECTS_DIR in source.resolve().parents:
-        return OBJECTS_DIR / ".cache"
     xdg = os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache"
     return pathlib.Path(xdg) / "drake_grasp"
+
+
+_UNWRITABLE_CACHES: set[pathlib.Path] = set()  # warned about once per process
+
+
+def _cache_write_failed(cache_dir: pathlib.Path, exc: OSError) -> None:
+    if cache_dir in _UNWRITABLE_CACHES:
+        return
+    _UNWRITABLE_CACHES.add(cache_dir)
+    fix = ("point DRAKE_GRASP_CACHE at a writable directory" if os.environ.get("DRAKE_GRASP_CACHE")
+           else "set DRAKE_GRASP_CACHE to a writable directory")
+    LOGGER.warning("cannot write convex pieces to the cache %s (%s); not caching, so new "
+                   "meshes are decomposed again on every run: %s", cache_dir,
+                   exc.strerror or exc, fix)
 
 
 def write_pieces(path: pathlib.Path, pieces: Iterable[trimesh.Trimesh], key: str) -> None:
@@ -341,6 +445,15 @@ def read_pieces(path: pathlib.Path, key: str) -> tuple[trimesh.Trimesh, ...] | N
                  for i in range(len(vc)))
 
 
+def simplified_for_decomposition(mesh: trimesh.Trimesh, params: DecompositionParams,
+                                 ) -> trimesh.Trimesh:
+    """The mesh CoACD works on: ``mesh`` itself, or its quadric decimation to max_faces."""
+    if not params.max_faces or len(mesh.faces) <= params.max_faces:
+        return mesh
+    simple = mesh.simplify_quadric_decimation(face_count=params.max_faces)
+    return simple
+
+
 def _run_coacd(body: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
     import coacd
 
@@ -349,12 +462,14 @@ def _run_coacd(body: trimesh.Trimesh, params: DecompositionParams) -> list[trime
         coacd.Mesh(body.vertices, body.faces), threshold=params.threshold,
         max_convex_hull=params.max_convex_hull, max_ch_vertex=params.max_ch_vertex,
         mcts_iterations=params.mcts_iterations, seed=params.seed,
-        preprocess_mode="off" if body.is_watertight else "auto")
+        preprocess_mode="off" if body.is_watertight else "auto",
+        preprocess_resolution=params.preprocess_resolution)
     return [trimesh.convex.convex_hull(v) for v, _ in parts if len(v) >= 4]
 
 
 def decompose_mesh(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
     """Convex pieces: each convex body's hull, CoACD on each non-convex body."""
+    mesh_F = simplified_for_decomposition(mesh_F, params)
     bodies = mesh_F.split(only_watertight=False) if mesh_F.body_count > 1 else [mesh_F]
     pieces: list[trimesh.Trimesh] = []
     for body in bodies:
@@ -401,7 +516,7 @@ def convex_pieces(mesh_F: trimesh.Trimesh, *, params: DecompositionParams | None
     try:
         write_pieces(path, pieces, key)
     except OSError as exc:
-        LOGGER.warning("cannot cache convex pieces in %s (%s); set DRAKE_GRASP_CACHE", path, exc)
+        _cache_write_failed(cache_dir, exc)
         path = None
     return pieces, path
 
@@ -435,6 +550,9 @@ def _build(name: str, mesh_F: trimesh.Trimesh, p_FO: np.ndarray, scale: float,
 def _name_and_source(name_or_path, name: str | None):
     if isinstance(name_or_path, trimesh.Trimesh):
         return name or "mesh", None
+    _refuse_non_surface(name_or_path)
+    if name is not None and not isinstance(name, str):
+        raise InputError(f"name must be a string, got {_describe(name)}")
     source = resolve_mesh_path(name_or_path)
     return name or source.stem, source
 
@@ -464,6 +582,7 @@ def load_object(name_or_path: str | os.PathLike | trimesh.Trimesh, *, scale: flo
     label = repr(str(source)) if source else f"mesh {name!r}"
     if check_units:
         _check_units(mesh_F, label, scale)
+    _check_one_body(mesh_F, label)
     return _build(name, mesh_F, _centre_of_mass(mesh_F), scale, source, decompose, params,
                   cache_dir)
 

@@ -12,7 +12,9 @@ the origin, its centre of mass at O). Paths live under ``/drake_grasp``:
 - ``tried``, ``best``, ``best_contacts``: the hands of a recorded search (:class:`SearchRecorder`).
 
 A viewer works with a live server (:func:`start_meshcat` logs its URL) and with a headless one
-in tests (``Meshcat(port=0)``); :func:`write_scene_html` writes a self-contained page (three.js,
+in tests (``start_meshcat(0, quiet=True)``). Every server the project starts listens on
+127.0.0.1 only (Drake's default is every interface, so anyone on the network could open the
+viewer); ``host=`` (``plan --meshcat-host``) opts in to remote viewing. :func:`write_scene_html` writes a self-contained page (three.js,
 the meshes and the replay embedded) that opens offline, and :func:`screenshot_html` takes a
 picture of such a page with headless Chromium.
 """
@@ -28,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import (Convex, Cylinder, Mesh, Meshcat, MeshcatAnimation, Rgba, Role,
-                              Sphere)
+from pydrake.geometry import (Convex, Cylinder, Mesh, Meshcat, MeshcatAnimation, MeshcatParams,
+                              Rgba, Role, Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import linprog
 
@@ -49,18 +51,50 @@ TRIED_RGBA = Rgba(0.3, 0.6, 1.0, 0.3)
 HAND_REACH = 0.05  # [m] about the Barrett hand's half-span, for framing the camera
 
 
-def start_meshcat(port: int | None = None) -> Meshcat:
-    """Starts a Meshcat server on localhost and logs its URL.
+LOCALHOST = "127.0.0.1"
+_LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def start_meshcat(port: int | None = None, *, host: str = LOCALHOST, quiet: bool = False,
+                  ) -> Meshcat:
+    """Starts a Meshcat server, by default reachable from this machine only, and logs its URL.
 
     Args:
         port: TCP port; None takes the first free one in Drake's range 7000-7999, 0 an
             ephemeral one.
+        host: the address to listen on: ``"127.0.0.1"`` (default), or e.g. ``"0.0.0.0"`` /
+            ``"*"`` to let other machines connect (anyone who can reach the port can then
+            see and change the scene; a warning says so).
+        quiet: log nothing (also not Drake's "listening" line): a server only used to record
+            a scene for :meth:`GraspViewer.static_html`.
 
     Returns:
         The server; ``meshcat.web_url()`` is the page to open.
     """
-    meshcat = Meshcat() if port is None else Meshcat(port)
-    log.info("Meshcat serving at %s", meshcat.web_url())
+    if not isinstance(host, str) or not host.strip():
+        raise InputError(f"Meshcat host must be an address such as {LOCALHOST!r}, got {host!r}")
+    if port is not None and (isinstance(port, bool) or not isinstance(port, int)
+                             or not 0 <= port <= 65535):
+        raise InputError(f"Meshcat port must be an integer in 0..65535 (0: any free), got {port!r}")
+    params = MeshcatParams(host=host, port=port)
+    if host == "::1":
+        params.web_url_pattern = "http://[{host}]:{port}"
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    if quiet:
+        drake_log.setLevel(logging.WARNING)  # not "listening at <url>": nobody is meant to connect
+    try:
+        meshcat = Meshcat(params)
+    except RuntimeError as exc:  # a bad address or a port in use
+        raise InputError(f"cannot start Meshcat on {host}:{port} ({exc}); choose another "
+                         "--meshcat-host or free the port") from None
+    finally:
+        drake_log.setLevel(level)
+    if not quiet:
+        log.info("Meshcat serving at %s", meshcat.web_url())
+        if host not in _LOCAL_HOSTS:
+            log.warning("Meshcat listens on %s port %d: anyone who can reach this machine can "
+                        "view and change the scene", host, meshcat.port())
     return meshcat
 
 
@@ -184,8 +218,8 @@ class GraspViewer:
     """Draws objects, grasps and wrench geometry in one Meshcat scene (frame O = world).
 
     Args:
-        meshcat: a server, e.g. ``Meshcat()`` (headless until a browser connects); None
-            starts one with :func:`start_meshcat`.
+        meshcat: a server, e.g. ``start_meshcat(0, quiet=True)`` (headless until a browser
+            connects); None starts one on 127.0.0.1 with :func:`start_meshcat`.
         scale: [m] characteristic length for markers (contact spheres, normal and cone
             lengths); :meth:`show_object` sets it to the object's radius.
     """

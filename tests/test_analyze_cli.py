@@ -3,14 +3,16 @@
 import json
 import math
 import os
+import pathlib
 import subprocess
 import sys
 
 import pytest
 
 from drake_grasp.analyze import main
-from drake_grasp.paths import EXAMPLES_DIR, REPO_ROOT
+from drake_grasp.paths import EXAMPLES_DIR
 
+REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent  # the clone (tests run from it)
 LIU = EXAMPLES_DIR / "liu_grasp.json"
 KEYS = {"force_closure", "q_lp", "r_ball", "condition_16", "lp_status", "hull_force_closure",
         "ray_shooting_force_closure", "solver", "time_s"}

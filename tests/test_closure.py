@@ -213,8 +213,8 @@ def test_solver_options_are_passed():
     fast = ForceClosureLP(4, 8, solver_options={"iterative_refinement_enable": False})
     assert fast.solve(LIU_POINTS, LIU_NORMALS, 0.5).q_lp == pytest.approx(linprog_q(LIU_POINTS, LIU_NORMALS, 0.5, 8, 0),
                                                                          rel=1e-6)
-    with pytest.raises(RuntimeError, match="not recognized"):
-        ForceClosureLP(4, 8, solver_options={"no_such_option": 1}).solve(LIU_POINTS, LIU_NORMALS, 0.5)
+    with pytest.raises(InputError, match="bad solver_options.*no_such_option"):
+        ForceClosureLP(4, 8, solver_options={"no_such_option": 1})  # at construction, not mid-solve
 
 
 def test_program_is_reused_and_reduction_point_switches():

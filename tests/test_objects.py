@@ -300,13 +300,14 @@ def test_tiny_mesh_raises_units_error_suggesting_a_larger_scale(tmp_path, privat
 
 @pytest.mark.parametrize("filename, content, message", [
     ("empty.obj", b"", "empty"),
-    ("notes.txt", b"grasp the mug by its handle\n", "cannot read"),
+    ("notes.txt", b"grasp the mug by its handle\n", "not a mesh format"),
+    ("face.obj", b"v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 nan\n", "cannot parse .* as OBJ"),
     ("noise.stl", b"\x00\x01 definitely not a mesh", "no faces"),
     ("points.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
      b"property float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n", "no faces"),
     ("nan.obj", b"v 0 0 0\nv 0.1 0 0\nv nan 0.1 0\nv 0 0 0.1\nf 1 2 3\nf 1 3 4\nf 1 4 2\n"
      b"f 2 4 3\n", "NaN"),
-], ids=["empty", "text", "garbage", "point-cloud", "nan"])
+], ids=["empty", "text", "nan-face", "garbage", "point-cloud", "nan"])
 def test_unusable_files_raise_mesh_error_and_leave_no_cache(tmp_path, private_cache, filename,
                                                             content, message):
     path = tmp_path / filename
@@ -385,7 +386,7 @@ def test_failed_cache_write_leaves_no_partial_entry(private_cache, monkeypatch, 
     with caplog.at_level(logging.WARNING, logger="drake_grasp"):
         obj = dg.load_object(_l_body(), name="ell")
     assert obj.pieces_path is None and len(obj.pieces) >= 2  # still usable
-    assert "cannot cache" in caplog.text
+    assert "cannot write convex pieces" in caplog.text
     assert_no_cache_entry(private_cache)
 
 

@@ -9,6 +9,7 @@ end-to-end run with the real Drake simulation is ``test_plane_end_to_end``.
 import dataclasses
 import json
 import math
+import pathlib
 import subprocess
 import sys
 import types
@@ -18,9 +19,9 @@ import pytest
 import trimesh
 
 from drake_grasp import plan as plan_module
-from drake_grasp.paths import REPO_ROOT
 from drake_grasp.results import pose_in_object_frame, write_atomically
 
+REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent  # the clone (tests run from it)
 OFFSET = np.array([0.5, -0.2, 0.1])  # the test box's centre in its file's coordinates
 
 

@@ -10,6 +10,7 @@ runs this interpreter. ``PYTHONPATH`` gets the repository so that an uninstalled
 
 import importlib.util
 import os
+import pathlib
 import sys
 
 import nbformat
@@ -17,8 +18,8 @@ import pytest
 from nbclient import NotebookClient
 from nbformat.v4 import new_code_cell
 
-from drake_grasp.paths import REPO_ROOT
 
+REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent  # the clone (tests run from it)
 TUTORIALS = REPO_ROOT / "tutorials"
 EXPECTED = ["01_force_closure.ipynb", "02_barrett_hand.ipynb", "03_plan_a_grasp.ipynb",
             "04_your_own_mesh.ipynb"]

@@ -1,0 +1,125 @@
+"""Convex decomposition of a new mesh: time, piece count, piece/mesh volume, cavities, side by side.
+
+For each mesh (the shipped non-convex objects, plus any mesh files given) and each setting
+(``old``: the CoACD parameters before issue 9, ``new``: :class:`DecompositionParams`'s
+defaults with the simplification step), runs :func:`drake_grasp.objects.decompose_mesh` in
+a fresh process with a time limit and prints one row: faces in, faces given to CoACD, wall
+time, pieces, Σ piece volume / mesh volume (against the mesh as read, so only meaningful for
+a closed mesh) and, for the mug, glass and pipe, whether the cavity stays open.
+
+    python benchmarks/decomposition.py [--settings old new] [--timeout 600] [MESH ...]
+
+Writes ``benchmarks/results/decomposition.md`` (with machine, load and commit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results" / "decomposition.md"
+SHIPPED = ["flask", "glass", "mug", "pipe", "plane", "horse", "table"]
+SETTINGS = {
+    # before issue 9: CoACD on the full mesh, its own manifold preprocessing for open meshes
+    "old": {"threshold": 0.05, "max_convex_hull": 48, "max_ch_vertex": 64, "mcts_iterations": 100,
+            "seed": 0, "max_faces": 0},
+    "new": {},  # DecompositionParams() defaults
+}
+CAVITIES = {  # a point inside each hollow, in the object frame O, from the generator's sizes
+    "mug": "lambda lo, hi: [lo[0] + 0.041, 0.5 * (lo[1] + hi[1]), lo[2] + 0.06]",
+    "glass": "lambda lo, hi: [0.0, 0.0, lo[2] + 0.08]",
+    "pipe": "lambda lo, hi: [hi[0] - 0.08 + 0.06 * 0.7071, hi[1] - 0.08 + 0.06 * 0.7071, "
+            "0.5 * (lo[2] + hi[2])]",
+}
+
+CHILD = r"""
+import json, sys, time, dataclasses
+import numpy as np
+from drake_grasp import objects as dg
+name, setting, cavity = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
+params = dataclasses.replace(dg.DecompositionParams(), **setting)
+obj = dg.load_object(name, decompose=False, check_units=False)
+mesh_F = dg.read_mesh(name)
+work = dg.simplified_for_decomposition(mesh_F, params)
+t0 = time.perf_counter()
+pieces = dg.decompose_mesh(mesh_F, params)
+seconds = time.perf_counter() - t0
+volume = sum(p.volume for p in pieces)
+row = {"faces": len(mesh_F.faces), "coacd_faces": len(work.faces), "time_s": seconds,
+       "pieces": len(pieces), "ratio": volume / mesh_F.volume if mesh_F.is_watertight else None,
+       "watertight": bool(mesh_F.is_watertight), "cavity_open": None}
+if cavity != "-":
+    lo, hi = obj.mesh.bounds
+    p = np.array(eval(cavity)(lo, hi)) + obj.p_FO
+    inside = any(bool(np.all(q.face_normals @ p - np.einsum("ij,ij->i", q.face_normals,
+                 q.vertices[q.faces[:, 0]]) <= 0)) for q in pieces)
+    row["cavity_open"] = not inside
+print(json.dumps(row))
+"""
+
+
+def run_one(mesh: str, setting: dict, timeout: float) -> dict:
+    name = Path(mesh).stem
+    cavity = CAVITIES.get(name, "-") if mesh in SHIPPED else "-"
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
+    try:
+        proc = subprocess.run([sys.executable, "-c", CHILD, mesh, json.dumps(setting), cavity],
+                              capture_output=True, text=True, timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        return {"time_s": math.inf, "error": f"> {timeout:.0f} s (stopped)"}
+    if proc.returncode != 0:
+        return {"time_s": math.nan, "error": proc.stderr.strip().splitlines()[-1][:80]}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def fmt_row(mesh: str, label: str, r: dict) -> str:
+    if "error" in r:
+        return f"| {Path(mesh).stem} | {label} | | | {r['error']} | | | |"
+    ratio = "open mesh" if r["ratio"] is None else f"{r['ratio']:.3f}"
+    cav = {None: "", True: "open", False: "**filled**"}[r["cavity_open"]]
+    return (f"| {Path(mesh).stem} | {label} | {r['faces']} | {r['coacd_faces']} | "
+            f"{r['time_s']:.1f} | {r['pieces']} | {ratio} | {cav} |")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("meshes", nargs="*", help="extra mesh files (metres)")
+    parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    parser.add_argument("--objects", nargs="*", default=SHIPPED)
+    parser.add_argument("--timeout", type=float, default=600.0)
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args(argv)
+    header = ["| mesh | setting | faces | faces to CoACD | time [s] | pieces | Σ piece / mesh volume | cavity |",
+              "|---|---|---|---|---|---|---|---|"]
+    print("\n".join(header), flush=True)
+    rows = []
+    for mesh in [*args.objects, *args.meshes]:
+        for label in args.settings:
+            row = fmt_row(mesh, label, run_one(mesh, SETTINGS[label], args.timeout))
+            rows.append(row)
+            print(row, flush=True)
+    if not args.no_write:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, cwd=Path(__file__).parent).stdout.strip()
+        load = os.getloadavg()
+        RESULTS.write_text("\n".join([
+            "# Convex decomposition of a mesh on first use", "",
+            f"`python benchmarks/decomposition.py {' '.join(argv or sys.argv[1:])}` on "
+            f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+            f"load {load[0]:.2f} at the end, commit {commit}, {time.strftime('%Y-%m-%d')}.", "",
+            "`old`: CoACD on the full mesh (threshold 0.05, ≤ 48 pieces, ≤ 64 vertices, 100 MCTS "
+            "iterations; CoACD's own manifold preprocessing for open meshes). `new`: "
+            "`DecompositionParams()`.", "",
+            *header, *rows, ""]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

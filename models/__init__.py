@@ -1,0 +1,1 @@
+"""The hand models (URDF + YAML + meshes), installed as package data ``drake_grasp._models``."""
