@@ -4,7 +4,7 @@ For each mesh (the shipped non-convex objects, plus any mesh files given) and ea
 (``old``: the CoACD parameters before issue 9, ``new``: :class:`DecompositionParams`'s
 defaults with the simplification step), runs :func:`drake_grasp.objects.decompose_mesh` in
 a fresh process with a time limit and prints one row: faces in, faces given to CoACD, wall
-time, pieces, Σ piece volume / mesh volume (against the mesh as read, so only meaningful for
+and CPU time (CPU is what the load of a shared machine changes least), pieces, Σ piece volume / mesh volume (against the mesh as read, so only meaningful for
 a closed mesh) and, for the mug, glass and pipe, whether the cavity stays open.
 
     python benchmarks/decomposition.py [--settings old new] [--timeout 600] [MESH ...]
@@ -48,11 +48,11 @@ params = dataclasses.replace(dg.DecompositionParams(), **setting)
 obj = dg.load_object(name, decompose=False, check_units=False)
 mesh_F = dg.read_mesh(name)
 work = dg.simplified_for_decomposition(mesh_F, params)
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 pieces = dg.decompose_mesh(mesh_F, params)
-seconds = time.perf_counter() - t0
+seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
 volume = sum(p.volume for p in pieces)
-row = {"faces": len(mesh_F.faces), "coacd_faces": len(work.faces), "time_s": seconds,
+row = {"faces": len(mesh_F.faces), "coacd_faces": len(work.faces), "time_s": seconds, "cpu_s": cpu,
        "pieces": len(pieces), "ratio": volume / mesh_F.volume if mesh_F.is_watertight else None,
        "watertight": bool(mesh_F.is_watertight), "cavity_open": None}
 if cavity != "-":
@@ -81,11 +81,11 @@ def run_one(mesh: str, setting: dict, timeout: float) -> dict:
 
 def fmt_row(mesh: str, label: str, r: dict) -> str:
     if "error" in r:
-        return f"| {Path(mesh).stem} | {label} | | | {r['error']} | | | |"
+        return f"| {Path(mesh).stem} | {label} | | | {r['error']} | | | | |"
     ratio = "open mesh" if r["ratio"] is None else f"{r['ratio']:.3f}"
     cav = {None: "", True: "open", False: "**filled**"}[r["cavity_open"]]
     return (f"| {Path(mesh).stem} | {label} | {r['faces']} | {r['coacd_faces']} | "
-            f"{r['time_s']:.1f} | {r['pieces']} | {ratio} | {cav} |")
+            f"{r['time_s']:.1f} | {r['cpu_s']:.1f} | {r['pieces']} | {ratio} | {cav} |")
 
 
 def main(argv=None) -> int:
@@ -96,8 +96,8 @@ def main(argv=None) -> int:
     parser.add_argument("--timeout", type=float, default=600.0)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args(argv)
-    header = ["| mesh | setting | faces | faces to CoACD | time [s] | pieces | Σ piece / mesh volume | cavity |",
-              "|---|---|---|---|---|---|---|---|"]
+    header = ["| mesh | setting | faces | faces to CoACD | wall [s] | CPU [s] | pieces | Σ piece / mesh volume | cavity |",
+              "|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(header), flush=True)
     rows = []
     for mesh in [*args.objects, *args.meshes]:

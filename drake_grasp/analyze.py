@@ -14,7 +14,12 @@ Prints a readable summary, or with ``--json`` exactly one JSON object: ``force_c
 ``r_ball`` (0 when not FC), ``condition_16``, ``failed``, ``lp_status``,
 ``hull_force_closure``, ``ray_shooting_force_closure``, ``exact_force_closure``,
 ``solver``, ``time_s`` (the paper's test with its program already built) and the settings
-used. Bad input: a one-line message, exit code 2.
+used. Bad input: a one-line message, exit code 2. At most MAX_WRENCHES = 512 primitive
+wrenches (n contacts × m edges, e.g. 64 contacts at m = 8) are analysed, so that a run takes
+seconds: r_ball and the hull test build the 6-D convex hull of the n·m wrenches, whose cost
+grows about as (n·m)^2.5 and most with few contacts and many edges (qhull alone: 1.5 s at
+32 contacts × 16 edges, 2.5-11 s at 4-8 × 64, 8 s at 125 × 8, no answer in 300 s at 500 × 8),
+and Q_LP per reduction point solves n LPs of n·m columns. Larger sets are refused up front.
 
 Example: ``python -m drake_grasp.analyze examples/liu_grasp.json --mu 0.3``
 """
@@ -34,14 +39,15 @@ from drake_grasp.closure import (
     SOLVERS,
     exact_force_closure,
     force_closure,
-    hull_force_closure,
     ray_shooting_force_closure,
 )
-from drake_grasp.contacts import EDGE_SCALINGS, primitive_wrenches, validate_contacts
+from drake_grasp.contacts import EDGE_SCALINGS, MAX_EDGES, MAX_MU, primitive_wrenches, validate_contacts
 from drake_grasp.errors import DrakeGraspError, InputError
 from drake_grasp.metrics import r_ball
 
-__all__ = ["AnalysisConfig", "load_config", "main", "run"]
+__all__ = ["AnalysisConfig", "MAX_WRENCHES", "load_config", "main", "run"]
+
+MAX_WRENCHES = 512  # n contacts × m edges; see the module docstring
 
 
 @dataclasses.dataclass
@@ -136,11 +142,18 @@ def validate(config: AnalysisConfig) -> None:
     n = config.points.shape[0]
     if n == 0:
         raise InputError("no contacts given; 'points' and 'normals' must not be empty")
+    if n * config.edges > MAX_WRENCHES:
+        raise InputError(f"{n} contacts × {config.edges} edges = {n * config.edges} wrenches is more than "
+                         f"the analysis handles ({MAX_WRENCHES}: its 6-D hull grows ~(n·m)^2.5, minutes "
+                         f"at 4000); use at most {MAX_WRENCHES // config.edges} contacts at m = "
+                         f"{config.edges} (merge nearby ones) or fewer --edges")
+    if not isinstance(config.reduction_point, (int, np.integer)) or isinstance(config.reduction_point, bool):
+        raise InputError(f"reduction point K must be an integer, got {config.reduction_point!r}")
     if not 0 <= config.reduction_point < n:
         raise InputError(f"reduction point K={config.reduction_point} is out of range; use 0..{n - 1} (0-based)")
     if config.scaling not in EDGE_SCALINGS:
         raise InputError(f"edge scaling must be one of {EDGE_SCALINGS}, got {config.scaling!r}")
-    if config.solver not in SOLVERS:
+    if not isinstance(config.solver, str) or config.solver not in SOLVERS:
         raise InputError(f"solver must be one of {sorted(SOLVERS)}, got {config.solver!r}")
 
 
@@ -159,6 +172,7 @@ def run(config: AnalysisConfig) -> dict:
                           radius=c.radius, scaling=c.scaling, solver=c.solver)
     w = primitive_wrenches(c.points, c.normals, c.mu, c.edges, center=c.center, radius=c.radius,
                            scaling=c.scaling)
+    radius_ball = float(r_ball(w))  # the hull test is r_ball > 0: one qhull run for both
     return {
         "name": c.name,
         "n": int(len(c.points)),
@@ -174,8 +188,8 @@ def run(config: AnalysisConfig) -> dict:
         "condition_16": bool(paper.condition_16),
         "failed": paper.failed,
         "lp_status": paper.lp_status,
-        "r_ball": float(r_ball(w)),
-        "hull_force_closure": bool(hull_force_closure(w)),
+        "r_ball": radius_ball,
+        "hull_force_closure": radius_ball > 0.0,
         "ray_shooting_force_closure": bool(ray_shooting_force_closure(w, solver=c.solver)),
         "exact_force_closure": bool(exact_force_closure(c.points, c.normals, c.mu, center=c.center,
                                                         radius=c.radius)),
@@ -211,12 +225,17 @@ def summary(report: dict) -> str:
     ])
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, as the planner's (argparse prints the usage)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m drake_grasp.analyze", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(prog="python -m drake_grasp.analyze", description=__doc__,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("contacts", metavar="CONTACTS.json", help="points and inward normals [m]")
-    parser.add_argument("--mu", type=float, metavar="MU", help="Coulomb friction coefficient (> 0)")
-    parser.add_argument("--edges", type=int, metavar="M", help="friction-cone edges m (>= 3, default 8)")
+    parser.add_argument("--mu", type=float, metavar="MU", help=f"Coulomb friction coefficient in (0, {MAX_MU:g}]")
+    parser.add_argument("--edges", type=int, metavar="M", help=f"friction-cone edges m in [3, {MAX_EDGES}] (default 8)")
     parser.add_argument("--edge-scaling", choices=EDGE_SCALINGS, help="normal: s·z = 1 (eq. 2, default); unit")
     parser.add_argument("--reduction-point", type=int, metavar="K", help="0-based contact index (default 0 = c_1)")
     parser.add_argument("--radius", type=float, metavar="R", help="torque radius [m] (default 1)")
@@ -227,16 +246,20 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """CLI entry point; returns the exit code (2 on bad input)."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
     try:
         config = load_config(args.contacts, mu=args.mu, edges=args.edges, scaling=args.edge_scaling,
                              reduction_point=args.reduction_point, radius=args.radius, solver=args.solver)
         report = run(config)
     except InputError as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return 2
     except DrakeGraspError as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"{parser.prog}: failed: {error}", file=sys.stderr)
         return 1
     print(json.dumps(report) if args.json else summary(report))
     return 0

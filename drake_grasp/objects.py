@@ -52,12 +52,15 @@ __all__ = [
 ]
 
 LOGGER = logging.getLogger("drake_grasp")
+#: Steps that take long enough to announce (the CLIs show its INFO lines on stderr).
+PROGRESS = logging.getLogger("drake_grasp.progress")
 
 MIN_SIZE = 0.005  # [m] smaller than this is almost surely not metres
 MAX_SIZE = 2.0  # [m] larger than this is almost surely not metres
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 PIECES_DIR = OBJECTS_DIR / "pieces"
 _CACHE_FORMAT = 1  # bump when the .npz layout or the key changes
+_DECOMPOSITION_TIME = "5-30 s"  # benchmarks/results/decomposition.md, with the defaults
 _CONVEX_TOL = 1e-3  # a closed mesh is convex when its hull is < 0.1 % larger
 
 
@@ -507,11 +510,14 @@ def convex_pieces(mesh_F: trimesh.Trimesh, *, params: DecompositionParams | None
             LOGGER.debug("convex pieces from %s", path)
             return found, path
     label = source.name if source else "the mesh"
-    LOGGER.info("decomposing %s into convex pieces with CoACD (once; cached in %s)", label,
-                cache_dir)
+    faces = len(mesh_F.faces)
+    simplified = (f", simplified to {params.max_faces} first"
+                  if params.max_faces and faces > params.max_faces else "")
+    PROGRESS.info("decomposing %s (%d faces%s) into convex pieces with CoACD, once: usually "
+                  "%s; cached in %s", label, faces, simplified, _DECOMPOSITION_TIME, cache_dir)
     t0 = time.perf_counter()
     pieces = tuple(decompose_mesh(mesh_F, params))
-    LOGGER.info("%s: %d convex pieces in %.1f s", label, len(pieces), time.perf_counter() - t0)
+    PROGRESS.info("%s: %d convex pieces in %.1f s", label, len(pieces), time.perf_counter() - t0)
     path = cache_dir / f"{key}.npz"
     try:
         write_pieces(path, pieces, key)

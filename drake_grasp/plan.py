@@ -14,7 +14,11 @@ Examples:
 (OBJ/STL/PLY/OFF/GLB) in metres, or in other units with ``--scale`` (0.001 for mm).
 ``--environment`` meshes (``table``, ``obstacles`` or paths) are in the object file's
 coordinates. A progress bar runs on stderr; the last line is a summary in the columns of
-Table 3 (Q_LP, r_ball, time, tested grasps, FC grasps). Ctrl-C stops the search and still
+Table 3 (Q_LP: lower is better; r_ball: higher is better; time, tested grasps, FC grasps),
+followed on stderr by where the files went (or a hint at ``--out``) and, when no grasp is in
+force closure, what to try. The first use of a new non-convex mesh decomposes it into
+convex pieces (CoACD; a line on stderr says so and how long it may take; cached in
+``$DRAKE_GRASP_CACHE`` or ``~/.cache/drake_grasp``). Ctrl-C stops the search and still
 reports (and writes) the best grasp found so far, with ``"interrupted": true``.
 
 ``--top K`` keeps the K best force-closure grasps that are distinct (palm origins ≥ 10 mm
@@ -26,6 +30,10 @@ derived from it: :func:`chain_seeds`) and keeps the best; the result is fixed fo
 ``--validate [PROTOCOL]`` (default ``dexgraspbench``) checks the 10 best distinct FC grasps in
 physics, in quality order, and returns the first that holds (else the one passing the most
 directions): :mod:`drake_grasp.validate.select`; ``--validate-mu`` sets the check's μ.
+
+``--meshcat`` serves the search live on 127.0.0.1 (this machine only; ``--meshcat-host
+0.0.0.0`` opts in to other machines) and, when stdin is a terminal, keeps serving the final
+grasp until Enter; from a pipe or a script it does not wait.
 
 Output: ``--out DIR`` writes ``DIR/result.json`` and ``DIR/quality.png`` (best quality versus
 iteration, as Fig. 7/9/10) and ``DIR/scene.html`` (a self-contained Meshcat page of the best
@@ -64,8 +72,9 @@ result on stdout. Files are written atomically: never half-written. result.json 
                   are the objective's value (Q_LP, or r_ball with --objective r_ball), null
                   while not FC
 
-Exit status: 0 success (also after Ctrl-C during the search), 1 a solver failure,
-2 bad input (one line on stderr, nothing written), 130 Ctrl-C before the search started.
+Exit status: 0 success (also after Ctrl-C during the search, and when no grasp is in force
+closure: the result then has "best": null), 1 a solver failure, 2 bad input (one line on
+stderr, nothing written), 130 Ctrl-C before the search started.
 """
 
 from __future__ import annotations
@@ -83,6 +92,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_grasp.anneal import AnnealingParams, IterationRecord, anneal
+from drake_grasp.contacts import MAX_EDGES, MAX_MU, check_edges, check_mu
 from drake_grasp.errors import DrakeGraspError, InputError
 from drake_grasp.posture import PERIODIC, posture_bounds
 from drake_grasp.results import (FRAME, QUALITY_PNG, RESULT_JSON, check_output_dir,
@@ -119,6 +129,8 @@ class PlanConfig:
         contact_model: "point" or "patch"; None: ``SimulationConfig.contact_model`` ("point").
         out: output directory, or None.
         meshcat: show the search live in Meshcat (with ``out``, scene.html is written either way).
+        meshcat_host: the address Meshcat listens on; None: 127.0.0.1 (this machine only).
+            ``"0.0.0.0"`` lets other machines connect (anyone who can reach the port).
         json: print the result as JSON on stdout (CLI only).
         annealing: the other SA parameters (its ``iterations`` is overridden by ``iterations``).
         top: keep the K best distinct FC grasps (``PlanResult.top``; 1: the best only).
@@ -140,6 +152,7 @@ class PlanConfig:
     contact_model: str | None = None
     out: str | None = None
     meshcat: bool = False
+    meshcat_host: str | None = None
     json: bool = False
     annealing: AnnealingParams = field(default_factory=AnnealingParams)
     top: int = 1
@@ -159,10 +172,9 @@ class PlanConfig:
             raise InputError(f"environment must be a sequence of names or paths, got "
                              f"{self.environment!r}")
         if self.mu is not None:
-            _check_number("mu (--mu)", self.mu, low=0.0, hint="the Coulomb friction "
-                          "coefficient; the paper uses 1.0")
+            check_mu(self.mu, "mu (--mu)")
         if self.edges is not None:
-            _check_int("edges (--edges)", self.edges, 3, "friction-cone sides; the paper uses 8")
+            check_edges(self.edges, "edges (--edges)")
         if self.iterations is not None:
             _check_int("iterations (--iterations)", self.iterations, 1,
                        "SA temperature levels; the paper uses 70")
@@ -188,6 +200,13 @@ class PlanConfig:
                               hint="the physics check's friction coefficient, e.g. 0.5")
         if self.out is not None:
             check_output_dir(self.out)
+        if self.meshcat_host is not None:
+            if not isinstance(self.meshcat_host, str) or not self.meshcat_host.strip():
+                raise InputError(f"meshcat host (--meshcat-host) must be an address such as "
+                                 f"127.0.0.1 or 0.0.0.0, got {self.meshcat_host!r}")
+            if not self.meshcat:
+                raise InputError("--meshcat-host needs --meshcat (it says where the live viewer "
+                                 "listens)")
         if self.meshcat:
             _viz()
 
@@ -303,7 +322,7 @@ class PlanResult:
         }
 
     def summary(self) -> str:
-        """One line in the columns of Table 3."""
+        """One line in the columns of Table 3 (Q_LP: lower is better; r_ball: higher)."""
         def fmt(v):
             return "—" if v is None else f"{v:.3f}"
         tail = " (interrupted)" if self.interrupted else ""
@@ -313,9 +332,19 @@ class PlanResult:
                      f"{len(v.validation.directions)} {'holds' if v.holds else 'does not hold'}"
                      f" (candidate {v.chosen + 1}, {v.tried} of {v.candidates} checked)"
                      if v.validation is not None else "  no candidate to check")
-        return (f"{self.object.name}: Q_LP {fmt(self.q_lp)}  r_ball {fmt(self.r_ball)}  "
+        return (f"{self.object.name}: Q_LP {fmt(self.q_lp)} (lower is better)  "
+                f"r_ball {fmt(self.r_ball)} (higher is better)  "
                 f"time {self.time_s:.1f} s  tested grasps {self.tested_grasps}  "
                 f"FC grasps {self.fc_grasps}{tail}")
+
+    def hint(self) -> str | None:
+        """What to try when no grasp is in force closure (None when one is)."""
+        if self.best is not None:
+            return None
+        return (f"no force-closure grasp found in {len(self.history)} iterations "
+                f"({self.tested_grasps} grasps tested): try more --iterations or another "
+                "--seed, a larger --mu, or fewer --environment obstacles (an object much "
+                "larger than the hand cannot be enclosed)")
 
     def write(self, out_dir=None) -> list:
         """Writes result.json, quality.png (and scene.html with a viewer) atomically."""
@@ -460,7 +489,11 @@ class Planner:
             # --out writes scene.html (best grasp + replay) even without a live viewer: then the
             # Meshcat server listens on an ephemeral localhost port and nobody is told its URL.
             viz = _viz()
-            viewer = viz.GraspViewer(None if config.meshcat else _quiet_meshcat())
+            if config.meshcat:
+                meshcat = viz.start_meshcat(host=config.meshcat_host or viz.LOCALHOST)
+            else:
+                meshcat = viz.start_meshcat(0, quiet=True)
+            viewer = viz.GraspViewer(meshcat)
             viewer.show_object(obj)
             viewer.show_environment(environment)
             recorder = viewer.recorder(scene)
@@ -740,10 +773,10 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="table|obstacles|PATH", help="obstacle meshes, in the object "
                    "file's coordinates")
     p.add_argument("--mu", type=_finite_float, metavar="MU",
-                   help="Coulomb friction coefficient (default: the simulator's, 1.0 as in "
-                   "the paper)")
+                   help=f"Coulomb friction coefficient in (0, {MAX_MU:g}] (default: the "
+                   "simulator's, 1.0 as in the paper)")
     p.add_argument("--edges", type=_integer, metavar="M",
-                   help="friction-cone sides, ≥ 3 (default: the simulator's, 8)")
+                   help=f"friction-cone sides in [3, {MAX_EDGES}] (default: the simulator's, 8)")
     p.add_argument("--iterations", type=_integer, metavar="N",
                    help=f"SA iterations (default {AnnealingParams.iterations}, Table 2)")
     p.add_argument("--seed", type=_integer, metavar="N",
@@ -765,7 +798,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validate-mu", type=_finite_float, metavar="MU",
                    help="the physics check's μ (default: the protocol's)")
     p.add_argument("--out", metavar="DIR", help="write result.json, quality.png and scene.html here")
-    p.add_argument("--meshcat", action="store_true", help="show the search in Meshcat")
+    p.add_argument("--meshcat", action="store_true",
+                   help="show the search in Meshcat, on 127.0.0.1 (this machine only); waits "
+                        "for Enter at the end when stdin is a terminal")
+    p.add_argument("--meshcat-host", metavar="ADDR",
+                   help="address Meshcat listens on (default 127.0.0.1); 0.0.0.0 lets other "
+                        "machines connect: anyone who can reach the port sees the scene")
     p.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     return p
 
@@ -775,7 +813,7 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
                       contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
-                      json=args.json, top=args.top, workers=args.workers,
+                      meshcat_host=args.meshcat_host, json=args.json, top=args.top, workers=args.workers,
                       validate_protocol=args.validate, validate_mu=args.validate_mu)
 
 
@@ -791,6 +829,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     log.addHandler(handler)
     log.propagate = False  # our handler prints each line once, whatever the root logger has
     log.setLevel(logging.INFO if config.meshcat else logging.WARNING)  # INFO: the Meshcat URL
+    progress_log = logging.getLogger("drake_grasp.progress")
+    progress_level = progress_log.level
+    progress_log.setLevel(logging.INFO)  # long steps say what they do (convex decomposition)
     try:
         try:
             result = plan(config, progress=True)
@@ -804,21 +845,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{parser.prog}: interrupted before the search; nothing written",
                   file=sys.stderr)
             return 130
+        # notes on stderr first, so that the summary stays the last line
+        if (hint := result.hint()) is not None:
+            print(f"{parser.prog}: {hint}", file=sys.stderr)
+        if config.out is not None:
+            files = [RESULT_JSON, QUALITY_PNG] + ([SCENE_HTML] if result.viewer is not None else [])
+            print(f"wrote {', '.join(os.path.join(config.out, f) for f in files)}",
+                  file=sys.stderr)
+        elif not config.json:
+            print("nothing saved: add --out DIR for result.json, quality.png and scene.html "
+                  "(a page to look at the grasp), or --meshcat to look at it now", file=sys.stderr)
         if config.json:
             sys.stdout.write(json_text(result.to_json()))
             print(result.summary(), file=sys.stderr)
         else:
             print(result.summary())
-        if config.meshcat and sys.stdin.isatty():
-            try:
-                input("Meshcat is serving the result; press Enter or Ctrl-C to quit. ")
-            except (KeyboardInterrupt, EOFError):
-                print(file=sys.stderr)
+        if config.meshcat:
+            if sys.stdin.isatty():
+                try:
+                    input("Meshcat is serving the result; press Enter or Ctrl-C to quit. ")
+                except (KeyboardInterrupt, EOFError):
+                    print(file=sys.stderr)
+            else:  # nobody can press Enter: do not hang a script or a CI job
+                print("stdin is not a terminal: not waiting, Meshcat stops now (use --out DIR "
+                      "for a scene.html that opens offline)", file=sys.stderr)
         return 0
     finally:
         log.removeHandler(handler)
         log.setLevel(level)
         log.propagate = propagate
+        progress_log.setLevel(progress_level)
 
 
 class _StderrHandler(logging.Handler):
@@ -861,18 +917,6 @@ def _check_int(name: str, value, low: int, hint: str) -> None:
     ok = not isinstance(value, bool) and isinstance(value, (int, np.integer)) and value >= low
     if not ok:
         raise InputError(f"{name} must be an integer ≥ {low}, got {value!r} ({hint})")
-
-
-def _quiet_meshcat():
-    from pydrake.geometry import Meshcat
-
-    drake_log = logging.getLogger("drake")
-    level = drake_log.level
-    drake_log.setLevel(logging.WARNING)  # not "listening at <url>": nobody is meant to connect
-    try:
-        return Meshcat(port=0)
-    finally:
-        drake_log.setLevel(level)
 
 
 def _viz():

@@ -14,14 +14,14 @@ from types import SimpleNamespace
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RotationMatrix
 
 import meshcat_html as mh
 from drake_grasp.hand import HandPosture
 from drake_grasp.objects import load_object
 from drake_grasp.scene import GraspScene
-from drake_grasp.viz import GraspViewer, find_chromium, screenshot_html, write_scene_html
+from drake_grasp.viz import (GraspViewer, find_chromium, screenshot_html, start_meshcat,
+                             write_scene_html)
 
 SIZE = (800, 600)
 TOP_BAR = 24  # [px] Meshcat's "Open Controls" bar, not the canvas
@@ -75,7 +75,7 @@ def empty_png(chromium, cylinder, tmp_path_factory):
     """The empty scene seen by the same camera (no grid, no axes, nothing drawn)."""
     d = tmp_path_factory.mktemp("empty")
     obj, scene = cylinder
-    viewer = GraspViewer(Meshcat(port=0), scale=obj.radius)
+    viewer = GraspViewer(start_meshcat(0, quiet=True), scale=obj.radius)
     viewer.look_at_grasp(hand_set_grasp(scene).X_OH)
     return screenshot_html(write_scene_html(d / "scene.html", viewer.meshcat), d / "empty.png",
                            size=SIZE, chromium=chromium)
@@ -84,7 +84,7 @@ def empty_png(chromium, cylinder, tmp_path_factory):
 def _hand_grasp_page(path, obj, scene):
     grasp = hand_set_grasp(scene)
     assert {c.link for c in grasp.contacts} == {f"finger{k}_distal" for k in (1, 2, 3)}
-    viewer = GraspViewer(Meshcat(port=0))
+    viewer = GraspViewer(start_meshcat(0, quiet=True))
     viewer.show_object(obj)
     viewer.show_grasp(scene, grasp, mu=0.5)
     return write_scene_html(path, viewer.meshcat)

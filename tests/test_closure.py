@@ -9,6 +9,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+from conftest import LIU_NORMALS, LIU_POINTS, tries
 from drake_grasp.closure import (
     FORMS,
     ForceClosureLP,
@@ -23,18 +24,16 @@ from drake_grasp.contacts import contact_frames, friction_cone_edges, primitive_
 from drake_grasp.errors import InputError
 
 # Liu's example, paper §3.2.1 (Table 1, grasp 1)
-LIU_POINTS = np.array([[2, 0, 0], [0, 1.5, 0], [0, 0, 2], [1.2, -2, 0]], dtype=float)
-LIU_NORMALS = np.array([[-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
 
 
-def random_grasp(rng, n=None):
+def random_grasp(rng, n=None, edges=(4, 8, 16)):
     """Points in [-1, 1]³, normals aimed near the centre plus noise (about half are FC)."""
     n = int(rng.integers(3, 9)) if n is None else n
     points = rng.uniform(-1.0, 1.0, size=(n, 3))
     normals = rng.normal(scale=0.3, size=3) - points
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     normals += rng.normal(scale=0.4, size=(n, 3))
-    return points, normals, float(rng.uniform(0.1, 1.5)), int(rng.choice([4, 8, 16]))
+    return points, normals, float(rng.uniform(0.1, 1.5)), int(rng.choice(edges))
 
 
 def linprog_q(points, normals, mu, m, k, scaling="normal"):
@@ -171,7 +170,7 @@ def test_dual_multipliers_are_an_optimal_primal_solution():
     # the dual form reads x* from the multipliers of Aᵀy <= f: check it against (14)-(15) directly
     rng = np.random.default_rng(12)
     done = 0
-    while done < 15:
+    for _ in tries(lambda: done < 15):
         points, normals, mu, m = random_grasp(rng)
         k = int(rng.integers(len(points)))
         for solver in ("clarabel", "clp"):
@@ -239,7 +238,7 @@ def test_program_is_reused_and_reduction_point_switches():
 def test_q_lp_matches_scipy_linprog():
     rng = np.random.default_rng(11)
     checked = 0
-    while checked < 40:
+    for _ in tries(lambda: checked < 40):
         points, normals, mu, m = random_grasp(rng)
         k = int(rng.integers(len(points)))
         ref = linprog_q(points, normals, mu, m, k)
@@ -261,7 +260,7 @@ def test_q_lp_independent_of_torque_radius():
 def test_q_lp_invariant_under_rigid_motion():
     rng = np.random.default_rng(5)
     done = 0
-    while done < 10:
+    for _ in tries(lambda: done < 10):
         points, normals, mu, m = random_grasp(rng)
         base = force_closure(points, normals, mu, m)
         if not base.force_closure:
@@ -280,7 +279,7 @@ def test_q_lp_invariant_under_rigid_motion():
 def test_q_lp_unchanged_by_permuting_contacts_2_to_n():
     rng = np.random.default_rng(6)
     done = 0
-    while done < 10:
+    for _ in tries(lambda: done < 10):
         points, normals, mu, m = random_grasp(rng, n=6)
         base = force_closure(points, normals, mu, m)
         if not base.force_closure:
@@ -300,11 +299,12 @@ def test_fc_is_monotone_in_mu():
 
 
 def test_random_grasps_agree_with_hull_and_ray_shooting():
-    # a seeded subset for CI; benchmarks/fc_agreement.py runs 10,000 (results/fc_agreement.md)
+    # a seeded subset for CI at m = 4 and 8; benchmarks/fc_agreement.py runs 10,000 with m up
+    # to 16 (results/fc_agreement.md), whose qhull calls would take 90 % of this test's time
     rng = np.random.default_rng(0)
     counts = {True: 0, False: 0}
     for _ in range(1200):
-        points, normals, mu, m = random_grasp(rng)
+        points, normals, mu, m = random_grasp(rng, edges=(4, 8))
         paper = force_closure(points, normals, mu, m).force_closure
         w = primitive_wrenches(points, normals, mu, m)
         assert paper is hull_force_closure(w) is ray_shooting_force_closure(w)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import pathlib
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -59,7 +60,16 @@ def test_wheel_installs_and_plans_from_another_directory(tmp_path):
         assert proc.returncode == 0, f"{cmd} failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
         return proc
 
-    run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, REPO_ROOT)
+    # build from a copy of the files git knows (as a fresh clone has them): an in-tree build
+    # would leave build/ and *.egg-info in the clone
+    clone = tmp_path / "clone"
+    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                            cwd=REPO_ROOT, capture_output=True, check=True).stdout.decode()
+    for name in filter(None, listed.split("\0")):
+        if (REPO_ROOT / name).is_file():
+            (clone / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO_ROOT / name, clone / name)
+    run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, clone)
     (wheel,) = dist.glob("drake_grasp-*.whl")
     run(sys.executable, "-m", "venv", venv)
     python = venv / "bin" / "python"

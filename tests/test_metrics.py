@@ -7,12 +7,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import contact_frames, primitive_wrenches
 from drake_grasp.errors import InputError
 from drake_grasp.metrics import r_ball
 
-LIU_POINTS = np.array([[2, 0, 0], [0, 1.5, 0], [0, 0, 2], [1.2, -2, 0]], dtype=float)
-LIU_NORMALS = np.array([[-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
 
 
 def test_cross_polytope_inradius():

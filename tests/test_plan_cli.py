@@ -149,8 +149,9 @@ def fake_sim(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "drake_grasp.simulate", simulate)
     viz = types.ModuleType("drake_grasp.viz")
     viz.GraspViewer = FakeViewer
+    viz.LOCALHOST = "127.0.0.1"
+    viz.start_meshcat = lambda *args, **kwargs: None
     monkeypatch.setattr(plan_module, "_viz", lambda: viz)
-    monkeypatch.setattr(plan_module, "_quiet_meshcat", lambda: None)
     monkeypatch.setenv("DRAKE_GRASP_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(FakeSimulator, "log", [])
     monkeypatch.setattr(FakeSimulator, "interrupt_at", None)

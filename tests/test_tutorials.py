@@ -76,3 +76,5 @@ def test_tutorial_runs(name, monkeypatch, tmp_path):
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
               if o.output_type == "error"]
     assert not errors
+    left = sorted(p.name for p in tmp_path.glob("drake_grasp_*"))
+    assert not left, f"{name} leaves temporary folders behind: {left}"

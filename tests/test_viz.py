@@ -2,17 +2,19 @@
 
 import math
 import re
+import socket
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import trimesh
-from pydrake.geometry import Meshcat, Role
+from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import nnls
 from scipy.spatial import ConvexHull
 
 import meshcat_html as mh
+from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import friction_cone_edges, primitive_wrenches
 from drake_grasp.errors import InputError
 from drake_grasp.hand import HandPosture
@@ -22,8 +24,7 @@ from drake_grasp.viz import (GraspViewer, sample_axes_through, sample_central_ax
                              start_meshcat, write_scene_html)
 
 # §3.2.1: the 4-finger grasp of Fig. 2 (not FC at mu = 0.3, FC at mu = 0.5)
-FIG2_C = np.array([(2, 0, 0), (0, 1.5, 0), (0, 0, 2), (1.2, -2, 0)], float)
-FIG2_Z = np.array([(-1, 0, 0), (0, -1, 0), (0, 0, -1), (0, 1, 0)], float)
+FIG2_C, FIG2_Z = LIU_POINTS, LIU_NORMALS
 
 # URLs inside Meshcat's inlined JavaScript that drawing a scene never fetches: an XML
 # namespace, comments, the text of WebXR error links, and WebXR controller profiles (fetched
@@ -39,7 +40,7 @@ OFFLINE_OK_URLS = {
 
 @pytest.fixture(scope="module")
 def meshcat():
-    return Meshcat(port=0)  # ephemeral port: never collides with a live viewer
+    return start_meshcat(0, quiet=True)  # ephemeral port on 127.0.0.1: never collides with a live viewer
 
 
 @pytest.fixture
@@ -304,6 +305,41 @@ def test_recorder_thins_long_searches_but_keeps_improvements(viewer, scene):
     assert max(_tracks(viewer.static_html())[("/drake_grasp/tried", ".visible")]) == len(frames) - 1
 
 
-def test_start_meshcat_serves_on_localhost():
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses with a TCP socket in LISTEN on ``port``, from /proc/net/tcp{,6} (Linux)."""
+    found = set()
+    for table, family in (("/proc/net/tcp", "4"), ("/proc/net/tcp6", "6")):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except FileNotFoundError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state != "0A" or int(hex_port, 16) != port:  # 0A = TCP_LISTEN
+                continue
+            raw = bytes.fromhex(address)
+            if family == "4":
+                found.add(".".join(str(b) for b in raw[::-1]))  # little-endian 32-bit word
+            else:
+                words = [raw[i:i + 4][::-1] for i in range(0, 16, 4)]
+                found.add(socket.inet_ntop(socket.AF_INET6, b"".join(words)))
+    return found
+
+
+def test_start_meshcat_listens_on_localhost_only():
     meshcat = start_meshcat(0)
-    assert meshcat.web_url() == f"http://localhost:{meshcat.port()}" and meshcat.port() > 0
+    port = meshcat.port()
+    assert meshcat.web_url() == f"http://127.0.0.1:{port}" and port > 0
+    assert listening_addresses(port) == {"127.0.0.1"}  # not 0.0.0.0 / :: (every interface)
+
+
+def test_viewer_default_and_explicit_host(caplog):
+    viewer = GraspViewer()  # as the README's snippet: a server of its own
+    assert listening_addresses(viewer.meshcat.port()) == {"127.0.0.1"}
+    with caplog.at_level("WARNING", logger="drake_grasp"):
+        remote = start_meshcat(0, host="0.0.0.0")
+    assert listening_addresses(remote.port()) == {"0.0.0.0"}
+    assert "anyone who can reach this machine" in caplog.text
+    with pytest.raises(InputError, match="Meshcat host"):
+        start_meshcat(0, host="")

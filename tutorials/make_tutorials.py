@@ -399,7 +399,8 @@ Meshcat scene that opens offline. Points and poses in the file are in the mesh f
 coordinates; `center_of_mass` is p_FO.
 """),
     code("""
-out = Path(tempfile.mkdtemp(prefix="drake_grasp_mug_"))
+tmp = tempfile.TemporaryDirectory(prefix="drake_grasp_mug_")  # removed in the last cell
+out = Path(tmp.name)
 written = result.write(out) + [viewer.write_html(out / "scene.html")]
 print("wrote", *[p.name for p in written], "in", out)
 display(Image(filename=str(out / "quality.png")))
@@ -422,6 +423,13 @@ again = simulator.evaluate_posture(np.array(saved["X_OH"]),
 print(f"Q_LP saved {saved['q_lp']:.6f}, re-evaluated {again.q_lp:.6f}; "
       f"contacts {len(saved['contacts'])} / {len(again.contacts)}")
 assert again.force_closure and np.isclose(again.q_lp, saved["q_lp"], rtol=1e-6)
+"""),
+    md("""
+The files were written to a temporary folder; remove it (pass `out="out/mug"` to `PlanConfig`
+to keep them).
+"""),
+    code("""
+tmp.cleanup()
 """),
 ]
 
@@ -455,7 +463,8 @@ from drake_grasp.viz import GraspViewer, start_meshcat
 {TEST_FLAG}
 ITERATIONS = 3 if TEST else 70
 SEED = 0
-work = Path(tempfile.mkdtemp(prefix="drake_grasp_bracket_"))
+tmp = tempfile.TemporaryDirectory(prefix="drake_grasp_bracket_")  # removed in the last cell
+work = Path(tmp.name)
 """),
     md("""
 The part: an L profile (a 90 × 20 mm foot and an 80 mm upright, 20 mm thick) in the x-z plane,
@@ -559,6 +568,12 @@ viewer = GraspViewer(meshcat)
 viewer.show_object(result.object)
 viewer.show_environment(result.environment)
 viewer.show_grasp(scene, grasp, mu=result.simulation.mu, edges=result.simulation.edges)
+"""),
+    md("""
+The meshes were written to a temporary folder; remove it.
+"""),
+    code("""
+tmp.cleanup()
 """),
 ]
 
