@@ -772,7 +772,11 @@ def ray_shooting_force_closure(wrenches, solver: str = "clarabel") -> bool:
         wrenches: (N, 6) primitive wrenches.
         solver: ``"clarabel"`` (default) or ``"clp"``.
     """
-    w = np.asarray(wrenches, dtype=float)
+    try:
+        w = np.asarray(wrenches, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"wrenches must be a finite (N, 6) array of numbers, got "
+                         f"{type(wrenches).__name__}") from None
     if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
         raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
     key = (w.shape[0], solver)

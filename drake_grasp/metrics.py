@@ -34,7 +34,11 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
         The radius in wrench units (force units and torque / radius), 0.0 when the origin
         is not strictly inside the hull or the wrenches do not span 6-D.
     """
-    w = np.asarray(wrenches, dtype=float)
+    try:
+        w = np.asarray(wrenches, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"wrenches must be a finite (N, 6) array of numbers, got "
+                         f"{type(wrenches).__name__}") from None
     if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
         raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
     if w.shape[0] < 7:

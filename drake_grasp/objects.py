@@ -66,7 +66,16 @@ _CONVEX_TOL = 1e-3  # a closed mesh is convex when its hull is < 0.1 % larger
 
 @dataclass(frozen=True)
 class DecompositionParams:
-    """CoACD settings; chosen for a covering within 1.0–1.3× the volume in seconds.
+    """CoACD settings: a covering within 1.0–1.3× the volume, cavities kept, in seconds.
+
+    CoACD's cost grows with the faces it cuts and with its tree search, not with the detail
+    a grasp simulation needs (contacts are projected back onto the true mesh). So a mesh of
+    more than ``max_faces`` faces is first simplified by quadric decimation
+    (fast-simplification, through trimesh), and the search uses 50 iterations per cut
+    instead of 100: together 2.5-4× less CPU time on the shipped objects with the same
+    piece/volume ratios and the mug's, glass's and pipe's cavities still open, and a
+    300k-face mesh costs the decimation (about a second) plus a 2000-face decomposition
+    (``benchmarks/results/decomposition.md``).
 
     Attributes:
         threshold: concavity threshold, relative to the bounding-box diagonal.
@@ -74,14 +83,17 @@ class DecompositionParams:
         max_ch_vertex: at most this many vertices per piece.
         mcts_iterations: Monte-Carlo tree search iterations per cut.
         seed: CoACD's random seed (the decomposition is deterministic for a given seed).
+        max_faces: meshes with more faces are simplified to this many first (0: never).
+        preprocess_resolution: CoACD's remeshing resolution for a mesh that is still open
+            after repair (a closed mesh is not remeshed).
     """
 
     threshold: float = 0.05
     max_convex_hull: int = 48
     max_ch_vertex: int = 64
-    mcts_iterations: int = 100
+    mcts_iterations: int = 50
     seed: int = 0
-    max_faces: int = 10_000
+    max_faces: int = 2000
     preprocess_resolution: int = 50
 
     def key_text(self) -> str:
@@ -470,9 +482,39 @@ def _run_coacd(body: trimesh.Trimesh, params: DecompositionParams) -> list[trime
     return [trimesh.convex.convex_hull(v) for v, _ in parts if len(v) >= 4]
 
 
+def _grow_to_cover(pieces: list[trimesh.Trimesh], vertices: np.ndarray) -> list[trimesh.Trimesh]:
+    """Each vertex outside every piece joins the hull of the piece it is least outside of.
+
+    Pieces of a simplified mesh can miss the original surface where decimation cut inside it
+    (a chord of a curved wall); growing them by those vertices makes every vertex of the
+    original mesh lie in a piece again, and moves each piece by at most that chord.
+    """
+    outside = np.empty((len(vertices), len(pieces)))
+    for j, piece in enumerate(pieces):
+        n = piece.face_normals
+        offset = np.einsum("ij,ij->i", n, piece.vertices[piece.faces[:, 0]])
+        outside[:, j] = (vertices @ n.T - offset).max(axis=1)
+    nearest = outside.argmin(axis=1)
+    missed = outside[np.arange(len(vertices)), nearest] > 1e-9
+    grown = list(pieces)
+    for j in np.unique(nearest[missed]):
+        extra = vertices[missed & (nearest == j)]
+        grown[j] = trimesh.convex.convex_hull(np.vstack([pieces[j].vertices, extra]))
+    return grown
+
+
 def decompose_mesh(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
-    """Convex pieces: each convex body's hull, CoACD on each non-convex body."""
-    mesh_F = simplified_for_decomposition(mesh_F, params)
+    """Convex pieces: each convex body's hull, CoACD on each non-convex body.
+
+    A mesh of more than ``params.max_faces`` faces is decomposed in its simplified form and
+    the pieces are then grown to cover every vertex of the original (:func:`_grow_to_cover`).
+    """
+    work = simplified_for_decomposition(mesh_F, params)
+    pieces = _decompose_bodies(work, params)
+    return pieces if work is mesh_F else _grow_to_cover(pieces, np.asarray(mesh_F.vertices))
+
+
+def _decompose_bodies(mesh_F: trimesh.Trimesh, params: DecompositionParams) -> list[trimesh.Trimesh]:
     bodies = mesh_F.split(only_watertight=False) if mesh_F.body_count > 1 else [mesh_F]
     pieces: list[trimesh.Trimesh] = []
     for body in bodies:

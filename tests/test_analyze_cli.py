@@ -6,7 +6,9 @@ import os
 import pathlib
 import subprocess
 import sys
+import time
 
+import numpy as np
 import pytest
 
 from drake_grasp.analyze import main
@@ -92,6 +94,10 @@ GOOD_NORMALS = "[[-1,0,0],[0,-1,0],[0,0,-1],[0,1,0]]"
          "reduction point"),
         ('{"points": ' + GOOD_POINTS + ', "normals": ' + GOOD_NORMALS + ', "mu": 0.5}', ["--radius", "-1"], "radius"),
         ('[1, 2, 3]', [], "JSON object"),
+        ('{"points": ' + GOOD_POINTS + ', "normals": ' + GOOD_NORMALS + ', "mu": 0.5}', ["--edges", "200"],
+         "[3, 64]"),
+        ('{"points": ' + GOOD_POINTS + ', "normals": ' + GOOD_NORMALS + ', "mu": 1e9}', [], "(0, 10]"),
+        ('{"points": [["a","b","c"]], "normals": [[0,0,1]], "mu": 0.5}', [], "lists of numbers"),
     ],
 )
 def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys, content, flags, fragment):
@@ -108,3 +114,23 @@ def test_file_settings_are_used(tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert (report["mu"], report["edges"], report["radius"]) == (0.3, 12, 2.0)
     assert report["force_closure"] is False and not math.isnan(report["time_s"])
+
+
+def test_many_contacts_are_refused_before_any_work(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(500, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    path = tmp_path / "many.json"
+    path.write_text(json.dumps({"points": (0.05 * u).tolist(), "normals": (-u).tolist(), "mu": 0.5}))
+    start = time.perf_counter()
+    assert main([str(path)]) == 2
+    assert time.perf_counter() - start < 1.0  # refused up front, not after minutes of qhull
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("python -m drake_grasp.analyze: error: 500 contacts × 8 edges = 4000")
+    assert "at most 64 contacts" in err and "\n" not in err
+
+
+def test_usage_error_is_one_line_like_the_planner(capsys):
+    assert main(["--mu"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("python -m drake_grasp.analyze: error: ")

@@ -330,3 +330,18 @@ def test_ray_shooting_rejects_rank_deficient_wrenches():
     w = np.vstack([np.eye(6)[:5], -np.eye(6)[:5]])
     assert not ray_shooting_force_closure(w)
     assert not hull_force_closure(w)
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"edges": None}, "edges"),
+    ({"edges": 1000}, "[3, 64]"),
+    ({"mu": None}, "mu"),
+    ({"mu": 1e9}, "(0, 10]"),
+    ({"points": [["a", "b", "c"]] * 4}, "points must be numbers"),
+    ({"normals": "up"}, "normals"),
+])
+def test_bad_api_arguments_are_input_errors(kwargs, needle):
+    args = {"points": LIU_POINTS, "normals": LIU_NORMALS, "mu": 0.5, "edges": 8, **kwargs}
+    with pytest.raises(InputError) as err:
+        force_closure(args.pop("points"), args.pop("normals"), args.pop("mu"), args.pop("edges"))
+    assert needle in str(err.value) and "\n" not in str(err.value)

@@ -2,6 +2,8 @@
 
 import logging
 import math
+import os
+import pathlib
 
 import numpy as np
 import pytest
@@ -425,3 +427,68 @@ def test_reads_every_common_format(tmp_path, suffix):
     assert obj.name == "can" and obj.is_convex and obj.is_watertight
     assert obj.volume == pytest.approx(mesh.volume, rel=1e-5)
     np.testing.assert_allclose(obj.p_FO, [0.01, 0.02, 0.05], atol=1e-6)
+
+
+# ------------------------------------------------------------------ bad types, bodies, cache
+
+
+@pytest.mark.parametrize("bad", [None, 42, "", ["mug"], trimesh.PointCloud([[0, 0, 0], [1, 1, 1]]),
+                                 trimesh.Scene()],
+                         ids=["None", "int", "empty", "list", "PointCloud", "Scene"])
+def test_bad_types_are_input_errors_not_type_errors(bad):
+    with pytest.raises(InputError) as err:
+        dg.load_object(bad)
+    assert "\n" not in str(err.value)
+
+
+def test_a_directory_is_named_as_such(tmp_path):
+    with pytest.raises(MeshError, match="is a directory; give one mesh file"):
+        dg.load_object(tmp_path)
+
+
+def test_separate_bodies_are_refused_but_touching_shells_are_one_object(private_cache):
+    box = trimesh.creation.box(extents=[0.05] * 3)
+    apart = box + box.copy().apply_translation([0.08, 0, 0])  # a 30 mm gap
+    with pytest.raises(MeshError, match=r"2 separate bodies .*--environment"):
+        dg.load_object(apart)
+    overlapping = box + box.copy().apply_translation([0.03, 0, 0])  # two shells, one rigid part
+    assert overlapping.body_count == 2
+    obj = dg.load_object(overlapping, decompose=False)
+    assert obj.mesh.extents[0] == pytest.approx(0.08)
+    glass = dg.load_object("glass")  # environments may have many bodies (the obstacles: 5)
+    assert dg.load_environment("obstacles", glass).mesh.body_count == 5
+
+
+def test_non_manifold_mesh_warning_names_the_defect(caplog):
+    box = trimesh.creation.box(extents=[0.05] * 3)
+    fin = trimesh.Trimesh([[0.025, 0.025, 0.025], [0.025, -0.025, 0.025], [0.06, 0.0, 0.025]],
+                          [[0, 1, 2]])  # a fin on an edge of the box: that edge has 3 faces
+    with caplog.at_level(logging.WARNING, logger="drake_grasp"):
+        dg.load_object(trimesh.util.concatenate([box, fin]), decompose=False)
+    assert "(0 open edges)" not in caplog.text and "not watertight" in caplog.text
+
+
+def test_read_only_cache_warns_once_and_still_loads(tmp_path, monkeypatch, caplog):
+    cache = tmp_path / "ro"
+    cache.mkdir()
+    cache.chmod(0o555)
+    if os.access(cache, os.W_OK):  # root ignores permissions: make writing fail another way
+        monkeypatch.setattr(dg, "write_pieces", lambda *a, **k: (_ for _ in ()).throw(
+            PermissionError(13, "Permission denied")))
+    monkeypatch.setenv("DRAKE_GRASP_CACHE", str(cache))
+    with caplog.at_level(logging.WARNING, logger="drake_grasp"):
+        first = dg.load_object(_l_body(), name="ell")
+        second = dg.load_object(_l_body().apply_scale(1.2), name="ell2")
+    assert first.pieces_path is None and second.pieces_path is None and len(first.pieces) >= 2
+    warnings = [r for r in caplog.records if "cannot write convex pieces" in r.getMessage()]
+    assert len(warnings) == 1
+    assert "point DRAKE_GRASP_CACHE at a writable directory" in warnings[0].getMessage()
+    assert list(cache.iterdir()) == []
+
+
+def test_default_cache_is_the_users_never_the_package(monkeypatch, tmp_path):
+    monkeypatch.delenv("DRAKE_GRASP_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert dg.default_cache_dir(OBJECTS_DIR / "mug.obj") == tmp_path / "xdg" / "drake_grasp"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert dg.default_cache_dir() == pathlib.Path.home() / ".cache" / "drake_grasp"

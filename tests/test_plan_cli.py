@@ -191,6 +191,10 @@ def bad_files(tmp_path):
     mm = trimesh.creation.box(extents=[80.0, 60.0, 50.0])  # millimetres
     mm.export(tmp_path / "box_mm.obj")
     (tmp_path / "a_file").write_text("x")
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "nan_face.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 nan\n")
+    two = trimesh.creation.box(extents=[0.05] * 3)
+    (two + two.copy().apply_translation([0.1, 0, 0])).export(tmp_path / "two_boxes.obj")
     return tmp_path
 
 
@@ -206,6 +210,13 @@ BAD = [
     (["--object", "plane.obj", "--scale", "0"], "scale"),
     (["--object", "plane.obj", "--edges", "2"], "edges"),
     (["--object", "plane.obj", "--edges", "8.5"], "--edges"),
+    (["--object", "plane.obj", "--edges", "1000"], "[3, 64]"),
+    (["--object", "plane.obj", "--mu", "1e9"], "(0, 10]"),
+    (["--object", "{d}/meshes"], "is a directory"),
+    (["--object", "{d}/nan_face.obj"], "cannot parse"),
+    (["--object", "{d}/two_boxes.obj"], "2 separate bodies"),
+    (["--object", "aeroplane"], "cube, cylinder"),
+    (["--object", "plane.obj", "--meshcat-host", "0.0.0.0"], "needs --meshcat"),
     (["--object", "plane.obj", "--iterations", "0"], "iterations"),
     (["--object", "plane.obj", "--iterations", "-3"], "iterations"),
     (["--object", "plane.obj", "--iterations", "many"], "--iterations"),
@@ -227,7 +238,8 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, bad_files, argv
     code, out, err = run_main(capsys, *argv)
     assert code == 2
     line = error_line(err)
-    assert "error" in line and needle in line, line
+    assert line.startswith("python -m drake_grasp.plan: error: ") and needle in line, line
+    assert "table" not in line.split("one of:")[-1]  # environments are not objects to grasp
     assert out == ""
     assert sorted(p.name for p in bad_files.iterdir()) == before  # no out dir, no temp files
 
