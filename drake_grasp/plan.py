@@ -813,7 +813,8 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
                       contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
-                      meshcat_host=args.meshcat_host, json=args.json, top=args.top, workers=args.workers,
+                      meshcat_host=args.meshcat_host, json=args.json, top=args.top,
+                      workers=args.workers,
                       validate_protocol=args.validate, validate_mu=args.validate_mu)
 
 
