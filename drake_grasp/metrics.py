@@ -1,4 +1,4 @@
-"""Grasp-quality metrics on primitive wrenches: the Ferrari–Canny radius r_ball.
+"""Grasp-quality metrics on primitive wrenches: the Ferrari–Canny radius r_ball and a cheap bound on it.
 
 ``r_ball`` is the radius of the largest origin-centred ball inside conv(w_ij) (Kirkpatrick
 et al.; Ferrari & Canny's "L1" metric when the edges are unit-length), computed from the
@@ -6,16 +6,64 @@ facets of the 6-D hull by qhull: ``r_ball = min_facets(-offset)`` with unit face
 and 0 when the origin is not strictly inside. Its value depends on the edge scaling, the
 torque origin and the torque radius used to build the wrenches
 (:func:`drake_grasp.contacts.primitive_wrenches`).
+
+**A cheap exact upper bound** (:func:`r_ball_upper_bound`). The ball of radius r_ball touches
+the hull's boundary, so for every unit direction u, ``r_ball <= h(u) = max_ij w_ij · u`` (the
+support function: the hull lies in the half-space u·x <= h(u)). Equivalently, for every y in
+the polar polytope P° = {y : w_ij · y <= 1}, ``r_ball <= 1 / |y|``, with equality at the
+vertex of P° farthest from the origin (the vertices of P° are the facets of the hull). The
+bound takes the best of a fixed set of directions, then climbs |y| on P° from there: it
+adds constraints (each step moves y within the active constraints, away from the origin,
+to the next one) until y is a vertex, then follows the edges along which |y| grows (|y|² is
+convex along an edge, so a locally increasing edge increases to its end). It stops at a
+vertex no edge improves: a facet of the hull that is a local minimum of the facet distance,
+usually the nearest one. Every step keeps y in P°, and the value returned is the support
+function h(y / |y|) evaluated afresh, so it is an upper bound whatever the rounding.
+It costs a few tens of microseconds at m = 8, against milliseconds for qhull, and equals
+r_ball on most grasps (``benchmarks/results/r_ball_cost.md``).
+
+**Only when it matters** (:func:`r_ball_if_above`): a search that keeps the grasp of greatest
+r_ball needs r_ball exactly only for grasps that may beat a threshold (the best so far); the
+others are ruled out by the bound, exactly.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from drake_grasp.errors import InputError
 
-__all__ = ["r_ball"]
+__all__ = ["r_ball", "r_ball_if_above", "r_ball_upper_bound"]
+
+#: qhull's joggle (``QJ``) moves the hull's facets by ~1e-10 (wrench units) at most here; a
+#: bound on the exact hull is inflated by this, relative to the largest wrench coordinate,
+#: before it rules out a joggled r_ball.
+JOGGLE_SLACK = 1e-8
+
+
+def _directions(count: int, seed: int = 0) -> np.ndarray:
+    """(6, count) unit directions: ±e_i, then seeded uniform ones on the sphere."""
+    rng = np.random.default_rng(seed)
+    extra = rng.normal(size=(max(count - 12, 0), 6))
+    extra /= np.linalg.norm(extra, axis=1, keepdims=True)
+    return np.ascontiguousarray(np.vstack([np.eye(6), -np.eye(6), extra])[:count].T)
+
+
+_DIRECTIONS = _directions(64)
+
+
+def _check_wrenches(wrenches) -> np.ndarray:
+    try:
+        w = np.asarray(wrenches, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"wrenches must be a finite (N, 6) array of numbers, got "
+                         f"{type(wrenches).__name__}") from None
+    if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
+        raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
+    return w
 
 
 def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
@@ -34,13 +82,7 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
         The radius in wrench units (force units and torque / radius), 0.0 when the origin
         is not strictly inside the hull or the wrenches do not span 6-D.
     """
-    try:
-        w = np.asarray(wrenches, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"wrenches must be a finite (N, 6) array of numbers, got "
-                         f"{type(wrenches).__name__}") from None
-    if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
-        raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
+    w = _check_wrenches(wrenches)
     if w.shape[0] < 7:
         return 0.0
     try:
@@ -50,3 +92,116 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
     # equations: [unit normal, offset] with normal·x + offset <= 0 inside
     depth = -float(hull.equations[:, -1].max())
     return depth if depth > tol else 0.0
+
+
+def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=None, max_steps: int = 30,
+                       validate: bool = True) -> float:
+    """An upper bound on r_ball from the support function, usually equal to it (module docstring).
+
+    Args:
+        wrenches: (N, 6) primitive wrenches.
+        threshold: stop as soon as the bound is at most this (the caller only needs to know
+            that r_ball cannot exceed it); the default climbs to a local optimum.
+        directions: (6, K) unit directions to start from (e.g. the facet normals of a similar
+            grasp); default: ±e_i and 52 fixed random ones.
+        max_steps: at most this many steps of the climb (each ~5-10 µs at N = 32).
+        validate: check the wrenches (set False on a hot path with trusted data).
+
+    Returns:
+        b >= r_ball(wrenches) for the exact hull (qhull's joggle can exceed it by about
+        :data:`JOGGLE_SLACK` × max |w|); 0.0 when the origin is not strictly inside some
+        half-space through it, where r_ball is 0 as well.
+    """
+    w = _check_wrenches(wrenches) if validate else wrenches
+    D = _DIRECTIONS if directions is None else np.asarray(directions, dtype=float)
+    if w.shape[0] < 7:
+        return 0.0
+    support = (w @ D).max(axis=0)
+    j = int(support.argmin())
+    best = float(support[j]) / math.sqrt(float(D[:, j] @ D[:, j]))
+    if best <= 0.0:
+        return 0.0
+    if best <= threshold:
+        return best
+    y = D[:, j] / float(support[j])  # on the boundary of P°: max_i w_i·y = 1
+    slack = np.maximum(1.0 - w @ y, 0.0)  # 1 - w_i·y >= 0; +inf for the active constraints
+    active = [int(slack.argmin())]
+    slack[active[0]] = math.inf
+    Q = np.empty((6, 6))  # orthonormal basis of the active rows (phase 1)
+    q = w[active[0]]
+    Q[:, 0] = q / math.sqrt(float(q @ q))
+    B = None  # inv(w[active]) once y is a vertex (phase 2)
+    for _ in range(max_steps):
+        if len(active) < 6:  # phase 1: move within the active constraints, away from 0
+            basis = Q[:, :len(active)]
+            g = y - basis @ (basis.T @ y)
+        else:  # phase 2: at a vertex, follow the edge along which |y| grows fastest
+            if B is None:
+                try:
+                    B = np.linalg.inv(w[active])
+                except np.linalg.LinAlgError:
+                    break
+            rate = y @ B  # -y · (edge direction -B[:, e])
+            e = int(rate.argmin())
+            if not rate[e] < -1e-12 * float(y @ y):
+                break  # a local optimum: no edge leads away from the origin
+            g = -B[:, e]
+        gg = float(g @ g)
+        if not gg > 1e-24 * float(y @ y):
+            break
+        wg = w @ g
+        eps = 1e-12 * math.sqrt(gg)
+        if float(wg.max()) <= eps:  # y can grow without bound: 0 is on the hull's boundary or outside
+            return max(0.0, float(wg.max()) / math.sqrt(gg))
+        ratio = np.divide(slack, wg, out=np.full(slack.shape, math.inf), where=wg > eps)  # the first row met
+        i = int(ratio.argmin())
+        t = float(ratio[i])
+        y = y + t * g
+        slack -= t * wg
+        np.maximum(slack, 0.0, out=slack)  # rounding must not make a constraint look violated
+        slack[i] = math.inf
+        if len(active) < 6:
+            active.append(i)
+            q = w[i] - basis @ (basis.T @ w[i])
+            qq = float(q @ q)
+            if not qq > 1e-24 * float(w[i] @ w[i]):
+                break  # dependent rows: stop climbing
+            Q[:, len(active) - 1] = q / math.sqrt(qq)
+        else:  # row e leaves (its slack is now t), row i enters: rank-one update of inv(w[active])
+            slack[active[e]] = t
+            v = w[i] - w[active[e]]
+            Be = B[:, e]
+            denom = 1.0 + float(v @ Be)
+            if abs(denom) < 1e-12:
+                break
+            B = B - np.outer(Be, v @ B) / denom
+            active[e] = i
+        if float(y @ y) * threshold * threshold >= 1.0 and threshold > 0.0:  # 1/|y| ~ h(y/|y|) <= threshold
+            break
+    return min(best, float((w @ y).max()) / math.sqrt(float(y @ y)))
+
+
+def r_ball_if_above(wrenches, threshold: float, *, qhull_options: str = "QJ", tol: float = 1e-7,
+                    validate: bool = True) -> float | None:
+    """r_ball, computed (qhull) only if it can exceed ``threshold``; None when it cannot.
+
+    Args:
+        wrenches: (N, 6) primitive wrenches.
+        threshold: the value to beat (e.g. the best r_ball so far).
+        qhull_options, tol: as in :func:`r_ball`.
+        validate: check the wrenches (set False on a hot path with trusted data).
+
+    Returns:
+        ``r_ball(wrenches)`` (exact, possibly still <= threshold), or None, which guarantees
+        ``r_ball(wrenches) <= threshold``.
+    """
+    w = _check_wrenches(wrenches) if validate else wrenches
+    slack = JOGGLE_SLACK * float(np.abs(w).max()) if w.size else 0.0
+    # at or below tol only r_ball = 0 can be ruled out, which the fixed directions alone do
+    steps = 0 if threshold <= tol else 30
+    bound = r_ball_upper_bound(w, threshold=threshold + slack, max_steps=steps, validate=False) + slack
+    if bound <= threshold:
+        return None
+    if bound <= tol:
+        return 0.0  # r_ball reports depths up to tol as 0
+    return r_ball(w, qhull_options=qhull_options, tol=tol)

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import contact_frames, primitive_wrenches
 from drake_grasp.errors import InputError
-from drake_grasp.metrics import r_ball
+from drake_grasp.metrics import JOGGLE_SLACK, r_ball, r_ball_if_above, r_ball_upper_bound
 
 
 
@@ -72,3 +72,94 @@ def test_bad_wrenches_raise():
         r_ball(np.zeros((10, 5)))
     with pytest.raises(InputError):
         r_ball(np.full((10, 6), np.nan))
+
+
+# ----------------------------------------------------------------- the upper bound and r_ball_if_above
+
+
+def random_wrenches(rng):
+    """Wrenches of a random grasp (about half FC): n = 3..6 contacts, m = 4 or 8, about the centroid."""
+    n = int(rng.integers(3, 7))
+    points = rng.uniform(-1.0, 1.0, size=(n, 3))
+    normals = rng.normal(scale=0.3, size=3) - points
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals += rng.normal(scale=0.4, size=(n, 3))
+    center = points.mean(axis=0)
+    radius = float(np.linalg.norm(points - center, axis=1).max())
+    m = int(rng.choice([4, 8]))
+    return primitive_wrenches(points, normals, float(rng.uniform(0.2, 1.5)), m, center=center, radius=radius)
+
+
+def test_upper_bound_is_exact_on_polytopes_with_known_inradius():
+    cross = np.vstack([np.eye(6), -np.eye(6)])
+    assert r_ball_upper_bound(cross) == pytest.approx(1 / math.sqrt(6), rel=1e-12)
+    cube = np.array(list(itertools.product([-1.0, 1.0], repeat=6)))
+    assert r_ball_upper_bound(cube + [0.4, 0, 0, 0, 0, 0]) == pytest.approx(0.6, rel=1e-12)
+    assert r_ball_upper_bound(cube + [3, 0, 0, 0, 0, 0]) == 0.0  # origin outside
+    assert r_ball_upper_bound(np.vstack([np.eye(6)[:5], -np.eye(6)[:5]])) == 0.0  # flat: only 5-D
+
+
+def test_upper_bound_never_below_qhull_and_usually_equal():
+    # the bound holds for the exact hull; qhull's joggle (QJ) may exceed it by JOGGLE_SLACK * max|w|
+    rng = np.random.default_rng(21)
+    equal = positive = 0
+    for _ in range(2000):
+        w = random_wrenches(rng)
+        exact = r_ball(w)
+        bound = r_ball_upper_bound(w)
+        slack = JOGGLE_SLACK * np.abs(w).max()
+        assert bound + slack >= exact
+        if exact > 0:
+            positive += 1
+            equal += abs(bound - exact) <= 1e-7 * exact
+    assert positive > 600
+    assert equal > 0.5 * positive  # the climb reaches the nearest facet on most grasps
+
+
+def test_upper_bound_with_a_threshold_stops_early_and_stays_a_bound():
+    rng = np.random.default_rng(22)
+    for _ in range(300):
+        w = random_wrenches(rng)
+        exact = r_ball(w)
+        threshold = float(rng.uniform(0.0, 0.3))
+        bound = r_ball_upper_bound(w, threshold=threshold)
+        assert bound + JOGGLE_SLACK * np.abs(w).max() >= exact
+        if bound > threshold:  # it went on climbing: the same local optimum as without a threshold
+            assert bound == pytest.approx(r_ball_upper_bound(w), rel=1e-9, abs=1e-12)
+
+def test_r_ball_if_above_returns_r_ball_or_rules_it_out():
+    rng = np.random.default_rng(23)
+    returned = ruled_out = 0
+    for _ in range(1500):
+        w = random_wrenches(rng)
+        exact = r_ball(w)
+        threshold = float(rng.uniform(0.0, 0.2))
+        value = r_ball_if_above(w, threshold)
+        if value is None:
+            assert exact <= threshold
+            ruled_out += 1
+        else:
+            assert value == exact
+            returned += 1
+    assert min(returned, ruled_out) > 200
+
+
+def test_r_ball_if_above_finds_the_best_of_a_sequence():
+    # the search's use: keep the greatest r_ball, computing it only when it can beat the best so far
+    rng = np.random.default_rng(24)
+    sets = [random_wrenches(rng) for _ in range(400)]
+    best, computed = 0.0, 0
+    for w in sets:
+        value = r_ball_if_above(w, best)
+        if value is not None:
+            computed += 1
+            best = max(best, value)
+    assert best == max(r_ball(w) for w in sets)
+    assert computed < 0.25 * len(sets)
+
+
+def test_bound_inputs_are_checked():
+    with pytest.raises(InputError):
+        r_ball_upper_bound(np.zeros((10, 5)))
+    with pytest.raises(InputError):
+        r_ball_if_above(np.full((10, 6), np.nan), 0.1)
