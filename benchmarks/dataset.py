@@ -54,12 +54,12 @@ def dataset_runs(iterations, k, modes):
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for label, workers, ray in modes:
-            out = Path(tmp) / f"{label.split()[0]}-{workers}"
+        for label, workers, ray, validate in modes:
+            out = Path(tmp) / f"{label.split()[0]}-{workers}-{validate}"
             load = uptime().split("load average:")[-1].strip()
             config = DatasetConfig(objects=OBJECTS, out=str(out), grasps_per_object=k,
                                    seeds=(0,), iterations=iterations, workers=workers, ray=ray,
-                                   progress=False)
+                                   validate_protocol=validate, progress=False)
             start = time.perf_counter()
             summary = run(config)
             wall = time.perf_counter() - start
@@ -67,6 +67,7 @@ def dataset_runs(iterations, k, modes):
             s = summary.to_json()
             rows.append({"label": label, "workers": workers, "wall_s": wall,
                          "grasps": s["grasps"], "fc": s["fc_grasps"], "failed": s["failed"],
+                         "validated": s["validated"], "validate": validate,
                          "tested": s["tested_grasps"], "peak_rss_mb": s["peak_rss_mb_per_worker"],
                          "times": s["times"], "files": files, "load_before": load})
             print(f"{label}: {wall:.1f} s, {s['grasps']} grasps, "
@@ -166,29 +167,41 @@ def report(data, rows, chains, iterations, k) -> str:
         f"## Dataset: the {len(OBJECTS)} shipped objects, K = {k}, seed 0, {iterations} SA "
         "iterations",
         "",
-        "| backend | workers | wall [s] | grasps | grasps/s | per worker | speed-up | "
-        "peak RSS per worker [MB] | load before (1, 5, 15 min) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| backend | workers | wall [s] | grasps | grasps/s | per worker | validated | "
+        "validated/s | speed-up | peak RSS per worker [MB] | load before (1, 5, 15 min) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         rate = r["grasps"] / r["wall_s"]
+        held = r.get("validated")
+        held_rate = "—" if held is None else f"{held / r['wall_s']:.2f}"
         lines.append(f"| {r['label']} | {r['workers']} | {r['wall_s']:.1f} | {r['grasps']} | "
                      f"{rate:.2f} | {rate / r['workers']:.2f} | "
+                     f"{'—' if held is None else held} | {held_rate} | "
                      f"{base['wall_s'] / r['wall_s']:.2f}× | {r['peak_rss_mb']:.0f} | "
                      f"{r['load_before']} |")
     same = data.get("identical", all(r["files"] == base["files"] for r in rows))
-    lines += ["", f"Identical datasets (every `NAME.jsonl` byte for byte) across the three runs: "
-              f"**{'yes' if same else 'NO'}**. FC grasps: {base['fc']} of {base['grasps']}; "
-              "validated grasps/s: not measured (no physics check on main when this ran). "
+    checked = next((r for r in rows if r.get("validate")), None)
+    lines += ["", "Identical datasets (every `NAME.jsonl` byte for byte) across the runs without "
+              f"validation: **{'yes' if same else 'NO'}**. FC grasps: {base['fc']} of "
+              f"{base['grasps']}; "
+              + ("validated: not run (`--validate PROTOCOL` adds a run with the physics check). "
+                 if checked is None else
+                 f"{checked['validated']} of {checked['grasps']} hold under "
+                 f"`{checked['validate']}` (the speed-up column compares wall times; the "
+                 "validated run does more work). ") +
               f"Failed objects: {base['failed'] or 'none'}.", ""]
     times = base["times"]
     lines += ["Per-object task time with 1 worker (scene building + search) [s]:", "",
-              "| object | grasps | setup [s] | search [s] | task wall [s] |", "|---|---|---|---|---|"]
+              "| object | setup [s] | search [s] | task wall [s] | validation of its grasps "
+              "[s] (2 workers) |", "|---|---|---|---|---|"]
+    vtimes = checked["times"] if checked else {}
     for name in OBJECTS:
         t = times.get(name)
         if t:
-            lines.append(f"| {name} | {k} | {t['setup_time_s']:.2f} | {t['time_s']:.1f} | "
-                         f"{t['wall_s']:.1f} |")
+            v = vtimes.get(name, {}).get("validation_s")
+            lines.append(f"| {name} | {t['setup_time_s']:.2f} | {t['time_s']:.1f} | "
+                         f"{t['wall_s']:.1f} | {'—' if v is None else f'{v:.1f}'} |")
     task = [times[n]["wall_s"] for n in times]
     total, longest = sum(task), max(task)
     bound2 = max(total / 2, longest)
@@ -269,6 +282,8 @@ def main(argv=None) -> int:
     p.add_argument("--iterations", type=int, default=70)
     p.add_argument("--k", type=int, default=20)
     p.add_argument("--no-ray", action="store_true")
+    p.add_argument("--validate", metavar="PROTOCOL",
+                   help="also check every grasp in physics (validated grasps/s)")
     p.add_argument("--no-chains", action="store_true")
     p.add_argument("--chain-seeds", type=int, default=3)
     p.add_argument("--out", default=str(RESULTS / "dataset.md"))
@@ -284,15 +299,17 @@ def main(argv=None) -> int:
         Path(args.out).write_text(text + "\n", encoding="utf-8")
         print(text)
         return 0
-    data = {"commit": commit(), "uptime_start": uptime()}
-    modes = [("processes", 1, False), ("processes", 2, False)]
+    data = {"commit": commit(), "uptime_start": uptime(), "validate": args.validate}
+    modes = [("processes", 1, False, None), ("processes", 2, False, None)]
     if not args.no_ray:
-        modes.append(("ray (local)", 2, True))
+        modes.append(("ray (local)", 2, True, None))
+    if args.validate:
+        modes.append((f"processes + validate {args.validate}", 2, False, args.validate))
     rows = dataset_runs(args.iterations, args.k, modes)
     chains = [] if args.no_chains else chain_runs(args.iterations, range(args.chain_seeds))
     data["warm"] = warm_runs()
     data["uptime_end"] = uptime()
-    data["identical"] = all(r["files"] == rows[0]["files"] for r in rows)
+    data["identical"] = all(r["files"] == rows[0]["files"] for r in rows if not r["validate"])
     text = report(data, rows, chains, args.iterations, args.k)
     Path(args.out).write_text(text + "\n", encoding="utf-8")
     raw = {"rows": [{k: v for k, v in r.items() if k != "files"} for r in rows],

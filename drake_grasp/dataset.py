@@ -13,6 +13,8 @@ Examples:
       --iterations 30 --out d --workers 8
   python -m drake_grasp.dataset --objects objects/ --grasps-per-object 20 --out d --ray
   python -m drake_grasp.dataset --objects cube --grasps-per-object 5 --out d --dexgraspbench
+  python -m drake_grasp.dataset --objects cube mug --grasps-per-object 10 --out d \
+      --validate dexgraspbench
 
 ``--objects`` takes shipped names (cube, mug, ...), mesh files and directories (every
 OBJ/STL/PLY/OFF/GLB file in it, sorted by name). Each object is written to ``DIR/NAME.jsonl``
@@ -35,6 +37,13 @@ same object). ``--ray`` runs the tasks on Ray instead (``pip install drake_grasp
 ``--ray`` alone starts a local Ray with ``--workers`` CPUs, ``--ray ADDRESS`` connects to a
 running cluster (``ray start --head`` prints the address; ``auto`` finds a local one). On a
 cluster drake_grasp and the meshes must be installed at the same paths on every node.
+
+``--validate PROTOCOL`` runs the physics check of :mod:`drake_grasp.validate` (protocols
+``dexgraspbench``, ``gravity6``, ``push``: docs/validate.md) on every grasp a task keeps, in
+the worker, and records the verdict per grasp; the grasps and their ranking stay those of the
+quality search (a grasp that fails the check is still written, with ``"holds": false``).
+With several seeds each seed's K grasps are checked before the merge (some of those checks are
+spent on grasps the merge drops: the price of checking inside the parallel tasks).
 
 ``DIR/NAME.jsonl``, line 1, the header (``"kind": "header"``):
   format          "drake_grasp.dataset/1"
@@ -64,7 +73,9 @@ Lines 2..: one grasp each (``"kind": "grasp"``), best first:
   contacts        [{"point" [m] in F, "normal" inward unit, "link"}]
   q_lp, r_ball    the FC LP's Q_LP (lower is better) and the Ferrari–Canny radius
   force_closure   true (every grasp in the file is FC)
-  validation      null (no physics check run)
+  validation      null without --validate; else {"protocol", "holds" (every load direction
+                  passed), "score" (directions passed), "check" (the full verdict of
+                  drake_grasp.validate, docs/validate.md, without its timings)}
 
 ``--dexgraspbench`` also writes ``DIR/dexgraspbench/NAME/RANK.npy`` per grasp (a pickled
 dict, ``np.load(path, allow_pickle=True).item()``) in DexGraspBench's per-grasp layout:
@@ -131,6 +142,8 @@ class DatasetConfig:
         workers: processes (local pool) or CPUs of a local Ray; None: all cores.
         ray: run on Ray; ray_address: a cluster's address (None: start a local Ray).
         hand: the hand (name or YAML), passed to the planner when it supports hands.
+        validate_protocol: a physics protocol (drake_grasp.validate: dexgraspbench, gravity6, push) run
+            on every kept grasp; None: no check.
         dexgraspbench: also write the DexGraspBench per-grasp files.
         progress: tqdm bars on stderr.
     """
@@ -149,6 +162,7 @@ class DatasetConfig:
     ray: bool = False
     ray_address: str | None = None
     hand: str | None = None
+    validate_protocol: str | None = None
     dexgraspbench: bool = False
     progress: bool = True
 
@@ -171,6 +185,10 @@ class DatasetConfig:
             raise InputError("--hand is not available yet (the planner has no hand option); "
                              "run without --hand (the Barrett hand)")
         self.plan_config("cube", 0).validate()  # the planner's own checks of the shared fields
+        if self.validate_protocol is not None:
+            from drake_grasp.validate.protocols import get_protocol
+
+            get_protocol(self.validate_protocol)  # InputError naming the protocols
         check_output_dir(self.out)
 
     def plan_config(self, obj: str, seed: int) -> PlanConfig:
@@ -185,7 +203,7 @@ class DatasetConfig:
                 "seeds": [int(s) for s in self.seeds], "iterations": self.iterations,
                 "objective": self.objective, "mu": self.mu, "edges": self.edges,
                 "scale": float(self.scale), "distinct": self.distinct.to_dict(),
-                "squeeze": SQUEEZE, "hand": self.hand}
+                "squeeze": SQUEEZE, "hand": self.hand, "validate": self.validate_protocol}
 
     @property
     def n_workers(self) -> int:
@@ -284,6 +302,12 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
             setup = 0.0
         result = planner.plan(plan_config, progress=False)
         grasps = [_grasp_record(r, result, seed) for r in result.top]
+        validation_s = 0.0
+        if config.validate_protocol is not None:
+            t = time.perf_counter()
+            for record, verdict in zip(grasps, _validate(config, planner, result.top)):
+                record["validation"] = verdict
+            validation_s = time.perf_counter() - t
         obj = result.object
         payload = {
             "seed": int(seed), "grasps": grasps,
@@ -293,7 +317,7 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
             "best": finite_or_none(result.quality(result.chains[0].best_cost)),
             "tested_grasps": int(result.tested_grasps), "fc_grasps": int(result.fc_grasps),
             "evaluations": int(result.evaluations), "time_s": float(result.time_s),
-            "setup_time_s": float(setup),
+            "setup_time_s": float(setup), "validation_s": validation_s,
         }
     except DrakeGraspError as exc:
         payload = {"seed": int(seed), "error": str(exc), "error_type": type(exc).__name__}
@@ -304,6 +328,30 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
     payload["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     payload["pid"] = os.getpid()
     return payload
+
+
+def _validate(config: DatasetConfig, planner, top) -> list[dict]:
+    """The physics verdict of each grasp (drake_grasp.validate), without its timings (the
+    file must not depend on the machine; validation time goes to the summary)."""
+    from drake_grasp.hands.description import load_hand_description
+    from drake_grasp.validate.cli import resolve_protocol
+    from drake_grasp.validate.inputs import planned_from_grasp
+    from drake_grasp.validate.physics import ShakeRig
+
+    key = ("rig", config.validate_protocol, config.hand, id(planner))
+    rig = _PLANNER.get(key)
+    if rig is None:
+        protocol = resolve_protocol(config.validate_protocol, planned_mu=planner.simulation.mu)
+        desc = load_hand_description(config.hand or "barrett")
+        rig = _PLANNER[key] = ShakeRig(desc, planner.object, protocol)
+    out = []
+    for ranked in top:
+        check = rig.run(planned_from_grasp(ranked.grasp, rig.desc)).to_json()
+        for k in ("time_s", "cpu_s"):
+            check.pop(k, None)
+        out.append({"protocol": config.validate_protocol, "holds": bool(check["holds"]),
+                    "score": check["score"], "check": check})
+    return out
 
 
 def _grasp_record(ranked, result, seed: int) -> dict:
@@ -441,20 +489,27 @@ class DatasetSummary:
                 "tasks": self.tasks, "wall_s": self.wall_s, "workers": self.workers,
                 "backend": self.backend, "grasps_per_s": rate,
                 "grasps_per_s_per_core": None if rate is None else rate / self.workers,
-                "validated_per_s": None, "peak_rss_mb_per_worker": self.peak_rss_mb,
+                "validated_per_s": (None if self.validated is None or self.wall_s <= 0
+                                    else self.validated / self.wall_s),
+                "peak_rss_mb_per_worker": self.peak_rss_mb,
                 "times": self.times}
 
     def lines(self) -> list[str]:
         j = self.to_json()
         rate = "—" if j["grasps_per_s"] is None else f"{j['grasps_per_s']:.2f}"
         per_core = "—" if j["grasps_per_s_per_core"] is None else f"{j['grasps_per_s_per_core']:.2f}"
+        if self.validated is None:
+            held, held_rate = "validated: not run", "—"
+        else:
+            held = f"{self.validated} hold in physics"
+            held_rate = "—" if j["validated_per_s"] is None else f"{j['validated_per_s']:.2f}"
         out = [f"objects: {self.done} done, {self.skipped} already done, "
                f"{len(self.failed)} failed (of {self.objects})",
-               f"grasps: {self.grasps} written ({self.fc_grasps} FC, validated: not run), "
+               f"grasps: {self.grasps} written ({self.fc_grasps} FC, {held}), "
                f"{self.tested_grasps} tested in {self.tasks} searches",
                f"time: {self.wall_s:.1f} s on {self.workers} {self.backend} worker(s): "
-               f"{rate} grasps/s, {per_core} grasps/s per core; validated grasps/s: —; "
-               f"peak memory per worker {self.peak_rss_mb:.0f} MB"]
+               f"{rate} grasps/s, {per_core} grasps/s per core; validated grasps/s: "
+               f"{held_rate}; peak memory per worker {self.peak_rss_mb:.0f} MB"]
         out += [f"failed: {f['object']}: {f['reason']}" for f in self.failed]
         return out
 
@@ -516,9 +571,12 @@ def run(config: DatasetConfig) -> DatasetSummary:
         _remove_partials(out, name)
         summary.done += 1
         summary.times[name] = {k: sum(p[k] for p in parts[name])
-                               for k in ("time_s", "setup_time_s", "wall_s")}
+                               for k in ("time_s", "setup_time_s", "validation_s", "wall_s")}
         summary.grasps += len(grasps)
         summary.fc_grasps += sum(bool(g["force_closure"]) for g in grasps)
+        if config.validate_protocol is not None:
+            summary.validated = (summary.validated or 0) + sum(
+                bool(g["validation"] and g["validation"]["holds"]) for g in grasps)
         bars.object_done(len(grasps))
 
     def accept(spec: ObjectSpec, part: dict) -> None:
@@ -716,6 +774,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes, or a local Ray's CPUs (default: all cores)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
                    help="run on Ray: a local one, or the cluster at ADDRESS")
+    p.add_argument("--validate", metavar="PROTOCOL",
+                   help="check every kept grasp in physics (dexgraspbench, gravity6, push; "
+                        "docs/validate.md) and record the verdict")
     p.add_argument("--seeds", type=int, nargs="+", default=list(DatasetConfig.seeds),
                    metavar="S", help="one search per object and seed (default 0)")
     p.add_argument("--iterations", type=int, metavar="N",
@@ -747,6 +808,7 @@ def config_from_args(args) -> DatasetConfig:
                          distinct=Distinctness(args.distinct_translation, args.distinct_rotation,
                                                args.distinct_joints), ray=args.ray is not None,
                          ray_address=args.ray or None, hand=getattr(args, "hand", None),
+                         validate_protocol=args.validate,
                          dexgraspbench=args.dexgraspbench, progress=not args.no_progress)
 
 

@@ -146,3 +146,21 @@ def test_bad_settings_are_one_line(capsys, tmp_path):
     assert "--grasps-per-object" in capsys.readouterr().err
     assert dataset.main(["--objects", "cube", "--seeds", "1", "1", "--out", str(tmp_path)]) == 2
     assert "repeats" in capsys.readouterr().err
+
+
+def test_validate_records_the_physics_verdict_of_every_grasp(tmp_path, capsys):
+    assert dataset.main(["--objects", "cube", "--grasps-per-object", "2", "--iterations", "1",
+                         "--out", str(tmp_path), "--workers", "1", "--validate", "gravity6",
+                         "--no-progress"]) == 0
+    header, grasps = dataset.read_object_file(tmp_path / "cube.jsonl")
+    assert header["settings"]["validate"] == "gravity6" and grasps
+    for g in grasps:
+        v = g["validation"]
+        assert v["protocol"] == "gravity6" and v["check"]["holds"] == v["holds"]
+        assert v["score"] == sum(d["passed"] for d in v["check"]["directions"])
+        assert "time_s" not in v["check"]  # the file does not depend on the machine
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["validated"] == sum(g["validation"]["holds"] for g in grasps)
+    assert "hold in physics" in capsys.readouterr().out
+    assert dataset.main(["--objects", "cube", "--out", str(tmp_path), "--validate",
+                         "nonsense"]) == 2
