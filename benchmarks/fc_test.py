@@ -20,8 +20,13 @@ Prints the tables and writes ``benchmarks/results/fc_test.md``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import platform
+import re
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -91,53 +96,160 @@ STOCK_CLARABEL = {"iterative_refinement_enable": True, "equilibrate_enable": Tru
                   "tol_gap_rel": 1e-8, "tol_feas": 1e-8, "max_step_fraction": 0.99}
 
 
-def hot_path(points, normals, mu, m, solver, form, options, reps):
-    """Medians [s] of the parts of ForceClosureLP.solve(validate=False) and of the whole call.
+BASELINE = "ea184b7"  # the commit whose FC test the hot-path table compares against
 
-    Runs the same private steps solve() runs, in the same order, with a clock between them:
-    numpy prep (``_fill``: frames, edges, torques), condition (16), the solver call
-    (``_run_lp``: coefficient updates, Solve, reading the result). ``whole`` times
-    ``force_closure``-style calls of ``lp.solve`` (argument handling and result included).
+
+def load_baseline(commit: str = BASELINE):
+    """drake_grasp.closure as of ``commit``, importable beside today's: closure, contacts and
+    metrics written by ``git show`` into a temporary package whose imports point at each other."""
+    root = Path(tempfile.mkdtemp(prefix="fc_baseline_"))
+    package = root / "fc_baseline"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    repo = Path(__file__).resolve().parent.parent
+    for name in ("closure", "contacts", "metrics"):
+        text = subprocess.run(["git", "-C", str(repo), "show", f"{commit}:drake_grasp/{name}.py"],
+                              check=True, capture_output=True, text=True).stdout
+        text = re.sub(r"drake_grasp\.(closure|contacts|metrics)\b", r"fc_baseline.\1", text)
+        (package / f"{name}.py").write_text(text)
+    sys.path.insert(0, str(root))
+    return importlib.import_module("fc_baseline.closure")
+
+
+def hot_path(lps, points, normals, mu, k, rounds, reps):
+    """Medians [s] of the parts of ``lp.solve(validate=False)`` and of the whole call, per program.
+
+    Runs the steps solve() runs, in the same order, with a clock between them: numpy prep
+    (``_fill``: frames, edges, torques), condition (16), the solver call (``_run_lp``:
+    coefficient updates, Solve, reading the result); ``whole`` times ``lp.solve`` itself
+    (argument handling and result included). The programs in ``lps`` take turns, ``reps``
+    tests each per round, so that they share the machine's load.
     """
-    lp = ForceClosureLP(len(points), m, solver, options, form=form)
-    first = lp.solve(points, normals, mu)
     clock = time.perf_counter
-    parts = np.empty((reps, 4))
-    for rep in range(reps):
-        t0 = clock()
-        F, d = lp._fill(points, normals, mu, 0, "normal", None)
-        t1 = clock()
-        ok = lp._condition_16(0, d)
-        t2 = clock()
-        if ok:
-            lp._run_lp(0, F[0, 2], t2)
-        t3 = clock()
-        lp.solve(points, normals, mu, validate=False)
-        t4 = clock()
-        parts[rep] = (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
-    prep, c16, lp_call, whole = np.median(parts, axis=0)
-    return {"prep": prep, "c16": c16, "lp": lp_call, "whole": whole, "fc": first.force_closure,
-            "failed": first.failed}
+    parts = {name: [] for name in lps}
+    first = {name: lp.solve(points, normals, mu, reduction_point=k) for name, lp in lps.items()}
+    for _ in range(rounds):
+        for name, lp in lps.items():
+            block = np.empty((reps, 4))
+            for rep in range(reps):
+                t0 = clock()
+                F, arms = lp._fill(points, normals, mu, k, "normal", None)
+                t1 = clock()
+                ok = lp._condition_16(k, arms)
+                t2 = clock()
+                if ok:
+                    lp._run_lp(k, F[k, 2], t2)
+                t3 = clock()
+                lp.solve(points, normals, mu, reduction_point=k, validate=False)
+                t4 = clock()
+                block[rep] = (t1 - t0, t2 - t1, t3 - t2, t4 - t3)
+            parts[name].append(block)
+    out = {}
+    for name, blocks in parts.items():
+        prep, c16, lp_call, whole = np.median(np.vstack(blocks), axis=0)
+        out[name] = {"prep": prep, "c16": c16, "lp": lp_call, "whole": whole,
+                     "fc": first[name].force_closure, "failed": first[name].failed, "q_lp": first[name].q_lp}
+    return out
 
 
-def hot_path_lines(cases, reps):
-    lines = ["## Hot path: n = 4, m = 8, program reused, `validate=False`", "",
-             "Median per test [µs]; parts timed in sequence inside one loop (their sum is below the whole",
-             "call by the argument handling and the result object). Default = primal form (the paper's LP) with",
-             f"`CLARABEL_OPTIONS` = `{CLARABEL_OPTIONS}`; stock = Clarabel's own settings.", "",
-             "| case | solver | form | numpy prep | condition (16) | solver call | whole test |",
-             "|---|---|---|---|---|---|---|"]
+def hot_path_lines(cases, rounds, reps):
+    baseline = load_baseline()
+    lines = [f"## Hot path: n = 4, m = 8, program reused, `validate=False`, today vs {BASELINE}", "",
+             "Median per test [µs]; parts timed in sequence inside one loop (their sum differs from the whole",
+             "call by the argument handling, the result object and cache effects). Today's and the baseline's",
+             f"programs ({BASELINE}'s closure.py and contacts.py, imported from `git show`) take turns in",
+             f"{rounds} rounds of {reps} tests. Default = primal form (the paper's LP) with `CLARABEL_OPTIONS` =",
+             f"`{CLARABEL_OPTIONS}`; stock = Clarabel's own settings. \"k\" is the reduction contact;",
+             "\"sectors\": how condition (16) went (a contact's torques fill their plane, or all are pointed).", "",
+             "| case | k | sectors | solver | form | code | numpy prep | condition (16) | solver call | whole test "
+             "| today / baseline |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     configs = [("clarabel", "primal", None, "primal (default)"), ("clarabel", "dual", None, "dual"),
-               ("clarabel", "dual", STOCK_CLARABEL, "dual, stock settings"),
-               ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"),
-               ("clp", "primal", None, "primal (default)"), ("clp", "dual", None, "dual")]
-    for name, points, normals, mu in cases:
+               ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"), ("clp", "primal", None, "primal (default)")]
+    for name, points, normals, mu, k, sectors in cases:
         for solver, form, options, label in configs:
-            r = hot_path(points, normals, mu, 8, solver, form, options, reps)
-            lines.append(f"| {name} ({'FC' if r['fc'] else r['failed']}) | {solver} | {label} | {us(r['prep'])} | "
-                         f"{us(r['c16'])} | {us(r['lp'])} | {us(r['whole'])} |")
-            print(lines[-1], flush=True)
+            lps = {"today": ForceClosureLP(len(points), 8, solver, options, form=form),
+                   BASELINE: baseline.ForceClosureLP(len(points), 8, solver, options, form=form)}
+            r = hot_path(lps, points, normals, mu, k, rounds, reps)
+            new, old = r["today"], r[BASELINE]
+            assert (new["fc"], new["failed"]) == (old["fc"], old["failed"])
+            assert new["q_lp"] == old["q_lp"] or abs(new["q_lp"] - old["q_lp"]) <= 1e-7 * abs(old["q_lp"])
+            verdict = "FC" if new["fc"] else new["failed"]
+            for code, row in (("today", new), (BASELINE, old)):
+                ratio = f"{new['whole'] / old['whole']:.2f}" if code == "today" else ""
+                lines.append(f"| {name} ({verdict}) | {k} | {sectors} | {solver} | {label} | {code} | {us(row['prep'])} | "
+                             f"{us(row['c16'])} | {us(row['lp'])} | {us(row['whole'])} | {ratio} |")
+                print(lines[-1], flush=True)
     return lines
+
+
+def search_contact_sets(scenes, iterations, seed):
+    """The (points, normals, mu, m) of every FC test the simulation runs in short plans of ``scenes``.
+
+    Wraps ``drake_grasp.closure.force_closure`` before the simulation imports it.
+    """
+    import drake_grasp.closure as closure
+
+    calls, original = [], closure.force_closure
+
+    def recording(points, normals, mu, edges=8, **kwargs):
+        calls.append((np.array(points, dtype=float), np.array(normals, dtype=float), mu, edges))
+        return original(points, normals, mu, edges, **kwargs)
+
+    closure.force_closure = recording
+    try:
+        from drake_grasp.plan import PlanConfig, plan
+
+        for scene in scenes:
+            plan(PlanConfig(object=scene, iterations=iterations, seed=seed), progress=False)
+    finally:
+        closure.force_closure = original
+    return calls
+
+
+def search_lines(scenes, iterations, seed, rounds):
+    """Today's FC test against the baseline's on the contact sets of real searches (same verdicts, Q_LP)."""
+    import drake_grasp.closure as closure
+
+    baseline = load_baseline()
+    calls = search_contact_sets(scenes, iterations, seed)
+    paths = {"a plane": 0, "pointed": 0, "all pairs": 0, "not tested": 0}
+    structured = closure._structured_16
+
+    def counting(W_flat, skew, plan, tol):
+        verdict = structured(W_flat, skew, plan, tol)
+        X = W_flat[plan.faces]
+        h = np.vecdot(X[0], X[1]).reshape(-1, plan.m)
+        eps = 1e-12 * max(float(h.max()), -float(h.min()))
+        filled = ((h.min(axis=1) > eps) | (h.max(axis=1) < -eps)).any()
+        paths["all pairs" if verdict is None else "a plane" if filled else "pointed"] += 1
+        return verdict
+
+    closure._structured_16 = counting
+    fc = 0
+    for points, normals, mu, m in calls:
+        new = force_closure(points, normals, mu, m, validate=False)
+        old = baseline.force_closure(points, normals, mu, m, validate=False)
+        assert (new.force_closure, new.failed) == (old.force_closure, old.failed)
+        assert new.q_lp == old.q_lp or abs(new.q_lp - old.q_lp) <= 1e-7 * abs(old.q_lp)
+        fc += new.force_closure
+        paths["not tested"] += new.failed == "too_few_contacts"
+    closure._structured_16 = structured
+    times = {"today": [], BASELINE: []}
+    for _ in range(rounds):
+        for name, test in (("today", force_closure), (BASELINE, baseline.force_closure)):
+            start = time.perf_counter()
+            for points, normals, mu, m in calls:
+                test(points, normals, mu, m, validate=False)
+            times[name].append((time.perf_counter() - start) / len(calls))
+    new, old = np.median(times["today"]), np.median(times[BASELINE])
+    sizes = np.bincount([len(c[0]) for c in calls])
+    return [f"## The FC test on the contact sets of real searches, today vs {BASELINE}", "",
+            f"Every `force_closure` call of `plan` on {', '.join(scenes)} ({iterations} SA iterations, seed {seed},",
+            f"Q_LP objective): {len(calls)} contact sets, n = "
+            + ", ".join(f"{n}: {c}" for n, c in enumerate(sizes) if c) + f"; {fc} FC. Same verdict, failed step and",
+            f"Q_LP (within 1e-7) from both. Condition (16) went: " + ", ".join(f"{k} {v}" for k, v in paths.items()) + ".",
+            f"Mean per test (median of {rounds} passes over the set, taking turns): today {us(new)} µs, "
+            f"{BASELINE} {us(old)} µs, ratio {new / old:.2f}.", ""]
 
 
 def table_1_lines(points, normals):
@@ -176,12 +288,15 @@ def main() -> None:
     parser.add_argument("--hot-only", action="store_true", help="only the hot-path table (printed, not written)")
     args = parser.parse_args()
     budget, reps = (0.05, 20) if args.quick else (0.4, 400)
-    hot_reps = 200 if args.quick else 5000
+    hot_rounds, hot_reps = (2, 100) if args.quick else (10, 300)
     liu_p, liu_n, _ = load("liu_grasp.json")
     glass_p, glass_n, glass = load("glass_18_contacts.json")
-    hot_cases = [("Liu, μ = 0.5", liu_p, liu_n, 0.5), ("Liu, μ = 0.3", liu_p, liu_n, 0.3),
-                 ("4 collinear contacts, μ = 1", COLLINEAR_POINTS, COLLINEAR_NORMALS, 1.0)]
-    hot = hot_path_lines(hot_cases, hot_reps)
+    hot_cases = [("Liu, μ = 0.5", liu_p, liu_n, 0.5, 0, "a plane"), ("Liu, μ = 0.5", liu_p, liu_n, 0.5, 2, "pointed"),
+                 ("Liu, μ = 0.3", liu_p, liu_n, 0.3, 0, "pointed"),
+                 ("4 collinear contacts, μ = 1", COLLINEAR_POINTS, COLLINEAR_NORMALS, 1.0, 0, "-")]
+    hot = hot_path_lines(hot_cases, hot_rounds, hot_reps)
+    search = search_lines(("cube", "mug"), 3 if args.quick else 10, 0, 2 if args.quick else 5)
+    print("\n".join(search), flush=True)
     if args.hot_only:
         return
     cases = [("Liu, μ = 0.3", liu_p, liu_n, 0.3, np.zeros(3), 1.0),
@@ -227,7 +342,7 @@ def main() -> None:
         "paper = condition (16) + LP (14)-(15) (`ForceClosureLP.solve`); ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
         "",
-        *lines, *summary, "", *hot, "", *table_1_lines(liu_p, liu_n), "",
+        *lines, *summary, "", *hot, "", *search, *table_1_lines(liu_p, liu_n), "",
     ])
     print("\n".join(summary))
     RESULTS.parent.mkdir(parents=True, exist_ok=True)

@@ -356,8 +356,10 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     """
     X = W_flat[plan.faces]
     T = X[0]  # (c*m, 3) the others' torques
-    h = np.vecdot(T, X[1]).reshape(-1, plan.m)
-    low, high = h.min(axis=1).tolist(), h.max(axis=1).tolist()
+    h = np.vecdot(T, X[1])
+    m, flat = plan.m, h.tolist()  # plain Python is faster than numpy on these few numbers
+    rows = [flat[i:i + m] for i in range(0, len(flat), m)]
+    low, high = [min(row) for row in rows], [max(row) for row in rows]
     eps = 1e-12 * max(max(high), -min(low))
     if not eps > 0.0:
         return None
@@ -365,12 +367,12 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     for r, (lo, hi) in enumerate(zip(low, high)):
         if lo > eps or hi < -eps:  # contact r's torques fill the plane ⊥ d_r
             u = skew[plan.arms[plan.others[r]]]  # d_r
-            p = T @ u
-            margin = math.sqrt(float(np.vecdot(u, u))) * (tol * scale)
-            return float(p.max()) > margin and float(-p.min()) > margin
+            p = (T @ u).tolist()
+            margin = math.hypot(*u.tolist()) * (tol * scale)
+            return max(p) > margin and -min(p) > margin
         if not (lo < -eps and hi > eps):
             return None
-    side = (h > 0.0).view(np.int8).reshape(-1)
+    side = (h > 0.0).view(np.int8)
     bounds = np.flatnonzero(side - side[plan.previous])  # two per contact, in contact order
     if bounds.size != 2 * len(low):
         return None
@@ -482,6 +484,7 @@ class ForceClosureLP:
         self._W_flat = self._W.reshape(-1)
         self._weights = {}  # reduction contact k -> cost weights f (n on contact k, 1 elsewhere)
         self._plans = {}  # reduction contact k -> _Plan16
+        self._template, self._template_key = None, (None, None)  # the last cone template and its (mu, scaling)
         self.prog = MathematicalProgram()
         self._result = MathematicalProgramResult()  # filled in place by every solve
         if form == "primal":
@@ -607,7 +610,9 @@ class ForceClosureLP:
         if size > 0.0:
             skew *= 1.0 / size
         W = self._W
-        np.matmul(cone_template(self.m, mu, scaling), F, out=W[:, :, :3])  # v_i = S R_iᵀ
+        if mu != self._template_key[0] or scaling != self._template_key[1]:  # skip the cache lookup
+            self._template, self._template_key = cone_template(self.m, mu, scaling), (mu, scaling)
+        np.matmul(self._template, F, out=W[:, :, :3])  # v_i = S R_iᵀ
         np.matmul(W[:, :, :3], skew.reshape(-1, 3, 3), out=W[:, :, 3:])  # t_ij = d_i × v_ij (0 for k)
         return F, skew
 

@@ -203,20 +203,22 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _frame_rows_python(normals: np.ndarray) -> np.ndarray:
     """The rows (x, y, z) of each contact frame, one contact at a time (fast for small n)."""
-    rows = []
+    flat = []
+    add = flat.extend  # one flat list: np.array converts it faster than a list of tuples
     for a, b, c in normals.tolist():
         s = 1.0 / math.sqrt(a * a + b * b + c * c)
         a, b, c = a * s, b * s, c * s
-        if abs(a) <= abs(b) and abs(a) <= abs(c):  # helper axis e_0 (first on ties, as argmin)
+        aa, bb, cc = abs(a), abs(b), abs(c)
+        if aa <= bb and aa <= cc:  # helper axis e_0 (first on ties, as argmin)
             q = 1.0 / math.sqrt(1.0 - a * a)
-            rows.append(((1.0 - a * a) * q, -a * b * q, -a * c * q, 0.0, c * q, -b * q, a, b, c))
-        elif abs(b) <= abs(c):  # e_1
+            add(((1.0 - a * a) * q, -a * b * q, -a * c * q, 0.0, c * q, -b * q, a, b, c))
+        elif bb <= cc:  # e_1
             q = 1.0 / math.sqrt(1.0 - b * b)
-            rows.append((-b * a * q, (1.0 - b * b) * q, -b * c * q, -c * q, 0.0, a * q, a, b, c))
+            add((-b * a * q, (1.0 - b * b) * q, -b * c * q, -c * q, 0.0, a * q, a, b, c))
         else:  # e_2
             q = 1.0 / math.sqrt(1.0 - c * c)
-            rows.append((-c * a * q, -c * b * q, (1.0 - c * c) * q, b * q, -a * q, 0.0, a, b, c))
-    return np.array(rows).reshape(-1, 3, 3)
+            add((-c * a * q, -c * b * q, (1.0 - c * c) * q, b * q, -a * q, 0.0, a, b, c))
+    return np.array(flat).reshape(-1, 3, 3)
 
 
 def _frame_rows_numpy(normals: np.ndarray) -> np.ndarray:
