@@ -10,16 +10,18 @@
    strict test: 0 ∈ int conv(T ∪ {0}) ⇔ 0 ∈ int conv(T) ⇔ cone(T) = R³. We exclude them.
    The check is exact and qhull-free: cone(T) ≠ R³ iff some plane through 0 has every t on
    one side, and if one exists then one exists that contains two of the t (an extreme ray
-   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs. Pairs of one
-   contact all give the plane ⊥ d_i, so three of them stand for it. For large sets each
-   contact's torques (a planar sector ⊥ d_i) are first replaced by its two bounding rays, or
-   by ±e1, ±e2 when they fill the plane. "Strictly": a candidate plane with
+   of {u : T u <= 0} is t_a × t_b); so we try u = ±t_a × t_b over pairs. The program first
+   reads each contact's torques as the cone seen along d_i (:func:`_structured_16`): from
+   the sides of d_i on the cone's faces, they either fill the plane ⊥ d_i (then (16) is one
+   plane test, u = d_i) or span a pointed sector, replaced by its two bounding torques
+   (then only pairs of those are candidates); a degenerate sector (a half plane, a
+   vanishing arm) falls back to the pairs of all torques. "Strictly": a candidate plane with
    ``max_k u·t_k <= tol16 · scale · |u|`` fails it, scale = the largest torque component
    |t_kc| and tol16 = 1e-9 (pairs with |t_a × t_b| <= 1e-12 scale² are skipped as parallel).
 3. The LP (14)-(15): ``min fᵀx  s.t.  A x = [-z_k; 0], x >= 0`` with ``A = [v_ij; t_ij]``,
    weights ``f = n`` on contact k's coefficients and 1 elsewhere. Infeasible → not FC,
-   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*. By default its dual ``max bᵀy  s.t.
-   Aᵀy <= f`` is solved (6 variables instead of n·m; same optimum, x* = the multipliers;
+   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*. By default this primal LP is solved, as in
+   the paper (its dual ``max bᵀy  s.t.  Aᵀy <= f``, 6 variables, is an option:
    :class:`ForceClosureLP`), with the torque rows scaled to O(1) (Q_LP does not depend on it).
 
 Algorithm 1 is exactly equivalent to force closure of the linearized cones (no counter-
@@ -103,6 +105,7 @@ _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasible
 _UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
 _PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
 _DIRECT_MAX = 60  # above this many torques, prune each contact's sector first (measured crossover)
+_STRUCTURED_MAX = 200_000  # above this many torque-candidate products, pointed sectors take the pruned path
 _ARM_MAP_MAX = 16  # up to this many contacts, the arms' skew rows come from one matmul (_Plan16.arm_map)
 
 
@@ -296,7 +299,9 @@ class _Plan16:
         previous: (c*m,) index of edge j-1 of the same contact, for every (i, j).
         extreme_pairs: (2, 2, 3, P) flat indices into E (2c, 3), the two bounding torques of each
             contact (rows 2r, 2r+1), giving the candidate normals e_a × e_b (see
-            :func:`_flat_cross_indices`) for the pair of each contact and all pairs across contacts.
+            :func:`_flat_cross_indices`) for the pair of each contact and all pairs across contacts;
+            None when testing every torque against them would be too big (many contacts and
+            edges: the all-pairs test then prunes on its own, see :func:`condition_16`).
     """
 
     __slots__ = ("m", "others", "arm_map", "arms", "torques", "faces", "previous", "extreme_pairs")
@@ -331,6 +336,8 @@ class _Plan16:
                     second += [2 * s, 2 * s + 1]
         i1, j1, i2, j2 = _flat_cross_indices(np.array(first, dtype=int), np.array(second, dtype=int))
         self.extreme_pairs = np.stack([np.stack([i1, j1]), np.stack([i2, j2])])
+        if c * m * len(first) > _STRUCTURED_MAX:  # every torque against every candidate: too big
+            self.extreme_pairs = None
 
 
 def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: float) -> bool | None:
@@ -372,6 +379,8 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
             return max(p) > margin and -min(p) > margin
         if not (lo < -eps and hi > eps):
             return None
+    if plan.extreme_pairs is None:
+        return None
     side = (h > 0.0).view(np.int8)
     bounds = np.flatnonzero(side - side[plan.previous])  # two per contact, in contact order
     if bounds.size != 2 * len(low):

@@ -23,8 +23,26 @@ It costs a few tens of microseconds at m = 8, against milliseconds for qhull, an
 r_ball on most grasps (``benchmarks/results/r_ball_cost.md``).
 
 **Only when it matters** (:func:`r_ball_if_above`): a search that keeps the grasp of greatest
-r_ball needs r_ball exactly only for grasps that may beat a threshold (the best so far); the
-others are ruled out by the bound, exactly.
+r_ball needs r_ball exactly only for grasps that may beat a threshold; the others are ruled
+out by the bound, exactly (None guarantees r_ball <= threshold). In the planner, call
+``r_ball_if_above(w, threshold)`` where ``r_ball(w)`` is called for each FC grasp, with:
+
+* threshold = the best r_ball of the current Algorithm 2 run (back-off loop) so far, 0 for
+  its first FC grasp. The run's best grasp and its r_ball are exactly what r_ball for every
+  grasp gives, so the annealer sees the same costs and the search is unchanged, seed for
+  seed. This leaves about one qhull call per run that has an FC grasp.
+* threshold = max(that, r_cur + K·T·ln u), u being the uniform number Metropolis compares
+  with, drawn *before* the evaluation, r_cur the current point's r_ball, K T the Boltzmann
+  constant times the temperature: a run whose r_ball cannot reach it is rejected whatever
+  its value (and cannot be a new best, since r_cur + K·T·ln u <= r_cur <= best). This is the
+  same Metropolis chain, but it draws u for every move instead of only uphill ones, so it
+  changes the random stream (results, not their distribution).
+* threshold = max(that, the best r_ball of the search so far) rules out the most, but a run
+  all of whose grasps are ruled out then has no exact value for the annealer: a search that
+  does this must give it another value (e.g. ``r_ball_upper_bound``), which changes the
+  walk, though not the exactness of the best r_ball it reports.
+
+``benchmarks/r_ball_cost.py`` replays the three on real searches (qhull calls avoided, time).
 """
 
 from __future__ import annotations

@@ -141,6 +141,41 @@ def test_condition_16_in_the_program_matches_all_pairs():
     assert min(seen.values()) > 30
 
 
+def test_condition_16_by_sectors_matches_all_pairs_on_every_path():
+    # ForceClosureLP reads each contact's torques as a filled plane or a pointed sector
+    # (closure._structured_16) and falls back to all pairs on degenerate sectors: make all happen
+    import drake_grasp.closure as closure
+
+    rng = np.random.default_rng(15)
+    paths = {True: 0, False: 0, None: 0}
+    structured = closure._structured_16
+
+    def counting(*args):
+        verdict = structured(*args)
+        paths[verdict] += 1
+        return verdict
+
+    closure._structured_16 = counting
+    try:
+        for trial in range(800):
+            points, normals, mu, _ = random_grasp(rng, n=int(rng.integers(3, 8)))
+            m = int(rng.choice([3, 4, 5, 8, 16]))
+            if trial % 4 == 0:  # a normal along an arm (a sector on the cone's boundary), or two contacts at one point
+                i, j = rng.choice(len(points), 2, replace=False)
+                if rng.uniform() < 0.5:
+                    normals[i] = points[i] - points[j]
+                else:
+                    points[i] = points[j]
+            k = int(rng.integers(len(points)))
+            t = np.cross((points - points[k])[:, None, :], friction_cone_edges(normals, mu, m))
+            expected = _positively_span(np.delete(t, k, axis=0).reshape(-1, 3), 1e-9)
+            result = ForceClosureLP(len(points), m).solve(points, normals, mu, reduction_point=k)
+            assert result.condition_16 is expected
+    finally:
+        closure._structured_16 = structured
+    assert min(paths.values()) > 20
+
+
 def test_condition_16_pruning_on_a_many_contact_grasp():
     # the glass grasp (18 contacts, mu = 1): most contacts' torques fill their whole plane
     from drake_grasp.paths import EXAMPLES_DIR
@@ -154,6 +189,15 @@ def test_condition_16_pruning_on_a_many_contact_grasp():
         t = np.cross(d[:, None, :], v)
         others = np.r_[0:k, k + 1:len(points)]
         assert condition_16(t[others], d[others]) is _positively_span(t[others].reshape(-1, 3), 1e-9)
+    # the program: sectors at m = 8; at m = 24 pointed sectors are too many for one candidate matrix
+    for m, mu, ks in ((8, 0.3, (0, 7, 17)), (8, 0.05, (0, 7, 17)), (24, 0.05, (7,))):
+        v = friction_cone_edges(normals, mu, m)
+        lp = ForceClosureLP(len(points), m)
+        assert (lp._plan(0).extreme_pairs is None) is (m == 24)
+        for k in ks:
+            t = np.cross((points - points[k])[:, None, :], v)
+            expected = _positively_span(np.delete(t, k, axis=0).reshape(-1, 3), 1e-9)
+            assert lp.solve(points, normals, mu, reduction_point=k).condition_16 is expected
 
 
 def test_result_fields_and_solvers():
