@@ -143,16 +143,15 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
         return best
     y = D[:, j] / float(support[j])  # on the boundary of P°: max_i w_i·y = 1
     slack = np.maximum(1.0 - w @ y, 0.0)  # 1 - w_i·y >= 0; +inf for the active constraints
-    active = [int(slack.argmin())]
-    slack[active[0]] = math.inf
-    Q = np.empty((6, 6))  # orthonormal basis of the active rows (phase 1)
-    q = w[active[0]]
-    Q[:, 0] = q / math.sqrt(float(q @ q))
+    i = int(slack.argmin())
+    active = [i]
+    slack[i] = math.inf
+    q = w[i]
+    P = np.eye(6) - np.outer(q, q) / float(q @ q)  # projector onto the active rows' null space (phase 1)
     B = None  # inv(w[active]) once y is a vertex (phase 2)
     for _ in range(max_steps):
         if len(active) < 6:  # phase 1: move within the active constraints, away from 0
-            basis = Q[:, :len(active)]
-            g = y - basis @ (basis.T @ y)
+            g = P @ y
         else:  # phase 2: at a vertex, follow the edge along which |y| grows fastest
             if B is None:
                 try:
@@ -168,23 +167,22 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
         if not gg > 1e-24 * float(y @ y):
             break
         wg = w @ g
-        eps = 1e-12 * math.sqrt(gg)
-        if float(wg.max()) <= eps:  # y can grow without bound: 0 is on the hull's boundary or outside
-            return max(0.0, float(wg.max()) / math.sqrt(gg))
-        ratio = np.divide(slack, wg, out=np.full(slack.shape, math.inf), where=wg > eps)  # the first row met
+        ratio = np.divide(slack, wg, out=np.full(slack.shape, math.inf), where=wg > 1e-12 * math.sqrt(gg))
         i = int(ratio.argmin())
         t = float(ratio[i])
+        if t == math.inf:  # y can grow without bound: 0 is on the hull's boundary or outside
+            return max(0.0, float(wg.max()) / math.sqrt(gg))
         y = y + t * g
         slack -= t * wg
         np.maximum(slack, 0.0, out=slack)  # rounding must not make a constraint look violated
         slack[i] = math.inf
         if len(active) < 6:
             active.append(i)
-            q = w[i] - basis @ (basis.T @ w[i])
+            q = P @ w[i]
             qq = float(q @ q)
             if not qq > 1e-24 * float(w[i] @ w[i]):
                 break  # dependent rows: stop climbing
-            Q[:, len(active) - 1] = q / math.sqrt(qq)
+            P -= np.outer(q, q / qq)
         else:  # row e leaves (its slack is now t), row i enters: rank-one update of inv(w[active])
             slack[active[e]] = t
             v = w[i] - w[active[e]]
@@ -194,7 +192,7 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
                 break
             B = B - np.outer(Be, v @ B) / denom
             active[e] = i
-        if float(y @ y) * threshold * threshold >= 1.0 and threshold > 0.0:  # 1/|y| ~ h(y/|y|) <= threshold
+        if threshold > 0.0 and float(y @ y) * threshold * threshold >= 1.0:  # 1/|y| ~ h(y/|y|) <= threshold
             break
     return min(best, float((w @ y).max()) / math.sqrt(float(y @ y)))
 
