@@ -7,7 +7,7 @@ a fresh process with a time limit and prints one row: faces in, faces given to C
 and CPU time (CPU is what the load of a shared machine changes least), pieces, Σ piece volume / mesh volume (against the mesh as read, so only meaningful for
 a closed mesh) and, for the mug, glass and pipe, whether the cavity stays open.
 
-    python benchmarks/decomposition.py [--settings old new] [--timeout 600] [MESH ...]
+    python benchmarks/decomposition.py [--settings old new] [--timeout 600] [--generated] [MESH ...]
 
 Writes ``benchmarks/results/decomposition.md`` (with machine, load and commit).
 """
@@ -65,6 +65,28 @@ print(json.dumps(row))
 """
 
 
+def generated_meshes(out_dir: Path) -> list[str]:
+    """Three meshes not shipped: a 60 mm torus (4096 faces), the airplane subdivided (7k faces)
+    with a 16 mm hole (open after repair), and a 300k-face torus (100 mm)."""
+    import numpy as np
+    import trimesh
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from drake_grasp.objects import read_mesh
+
+    torus = trimesh.creation.torus(major_radius=0.024, minor_radius=0.006, major_sections=64,
+                                   minor_sections=32)
+    torus.export(out_dir / "torus.stl")
+    plane = read_mesh("plane").subdivide()
+    centres = plane.triangles_center
+    keep = np.linalg.norm(centres - centres[100], axis=1) > 0.008
+    trimesh.Trimesh(plane.vertices, plane.faces[keep]).export(out_dir / "plane_open.obj")
+    big = trimesh.creation.torus(major_radius=0.05, minor_radius=0.015, major_sections=600,
+                                 minor_sections=250)
+    big.export(out_dir / "torus_300k.stl")
+    return [str(out_dir / n) for n in ("torus.stl", "plane_open.obj", "torus_300k.stl")]
+
+
 def run_one(mesh: str, setting: dict, timeout: float) -> dict:
     name = Path(mesh).stem
     cavity = CAVITIES.get(name, "-") if mesh in SHIPPED else "-"
@@ -95,7 +117,13 @@ def main(argv=None) -> int:
     parser.add_argument("--objects", nargs="*", default=SHIPPED)
     parser.add_argument("--timeout", type=float, default=600.0)
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--generated", action="store_true",
+                        help="also the three meshes of generated_meshes()")
     args = parser.parse_args(argv)
+    if args.generated:
+        import tempfile
+
+        args.meshes += generated_meshes(Path(tempfile.mkdtemp(prefix="drake_grasp_bench_")))
     header = ["| mesh | setting | faces | faces to CoACD | wall [s] | CPU [s] | pieces | Σ piece / mesh volume | cavity |",
               "|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(header), flush=True)

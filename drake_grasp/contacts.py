@@ -60,9 +60,10 @@ EDGE_SCALINGS = ("normal", "unit")
 #: memory has no bound (m = 1000 grew a plan to 14.9 GB).
 MAX_EDGES = 64
 #: Largest friction coefficient accepted. Physical coefficients stay below about 2 (rubber on
-#: rough surfaces); at μ = 10 the cone is within 6° of the tangent plane, so nothing larger
-#: changes a verdict, while it scales the LP's edge coefficients by μ (eq. 2) toward values
-#: the interior-point solver no longer solves reliably.
+#: rough surfaces) and at μ = 10 the cone is within 6° of the tangent plane. Larger μ scales
+#: the LP's edge coefficients (eq. 2) until Clarabel stops converging: on 60 simulated mug
+#: grasps it failed on none up to μ = 10³, on 2 at 10⁴ and 5 at 10⁶ (plan --mu 1e9 aborted
+#: mid-search), so the bound leaves two orders of magnitude of margin.
 MAX_MU = 10.0
 
 # Row c of the skew table is a × e_c for a = (a0, a1, a2): component l equals

@@ -60,7 +60,7 @@ MAX_SIZE = 2.0  # [m] larger than this is almost surely not metres
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
 PIECES_DIR = OBJECTS_DIR / "pieces"
 _CACHE_FORMAT = 1  # bump when the .npz layout or the key changes
-_DECOMPOSITION_TIME = "5-30 s"  # benchmarks/results/decomposition.md, with the defaults
+_DECOMPOSITION_TIME = "under 30 s"  # benchmarks/results/decomposition.md, with the defaults
 _CONVEX_TOL = 1e-3  # a closed mesh is convex when its hull is < 0.1 % larger
 
 
@@ -493,7 +493,9 @@ def _grow_to_cover(pieces: list[trimesh.Trimesh], vertices: np.ndarray) -> list[
     for j, piece in enumerate(pieces):
         n = piece.face_normals
         offset = np.einsum("ij,ij->i", n, piece.vertices[piece.faces[:, 0]])
-        outside[:, j] = (vertices @ n.T - offset).max(axis=1)
+        for start in range(0, len(vertices), 8192):  # bounded memory for a 300k-face mesh
+            chunk = vertices[start:start + 8192]
+            outside[start:start + 8192, j] = (chunk @ n.T - offset).max(axis=1)
     nearest = outside.argmin(axis=1)
     missed = outside[np.arange(len(vertices)), nearest] > 1e-9
     grown = list(pieces)
@@ -555,8 +557,8 @@ def convex_pieces(mesh_F: trimesh.Trimesh, *, params: DecompositionParams | None
     faces = len(mesh_F.faces)
     simplified = (f", simplified to {params.max_faces} first"
                   if params.max_faces and faces > params.max_faces else "")
-    PROGRESS.info("decomposing %s (%d faces%s) into convex pieces with CoACD, once: usually "
-                  "%s; cached in %s", label, faces, simplified, _DECOMPOSITION_TIME, cache_dir)
+    PROGRESS.info("decomposing %s (%d faces%s) into convex pieces with CoACD, once (usually "
+                  "%s), cached in %s", label, faces, simplified, _DECOMPOSITION_TIME, cache_dir)
     t0 = time.perf_counter()
     pieces = tuple(decompose_mesh(mesh_F, params))
     PROGRESS.info("%s: %d convex pieces in %.1f s", label, len(pieces), time.perf_counter() - t0)

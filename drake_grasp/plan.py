@@ -855,7 +855,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                   file=sys.stderr)
         elif not config.json:
             print("nothing saved: add --out DIR for result.json, quality.png and scene.html "
-                  "(a page to look at the grasp), or --meshcat to look at it now", file=sys.stderr)
+                  "(a page to look at the grasp)"
+                  + ("" if config.meshcat else ", or --meshcat to look at it now"), file=sys.stderr)
         if config.json:
             sys.stdout.write(json_text(result.to_json()))
             print(result.summary(), file=sys.stderr)
