@@ -1,0 +1,414 @@
+"""Closing the hand (paper §5.1; GraspIt!'s auto-grasp) by conservative advancement.
+
+**Chains.** The closing drives (:class:`~drake_grasp.hands.model.Drive`: a closing joint and
+its coupled followers) that move a common link form a chain — one finger, usually; a Barrett
+finger, a gripper jaw, or a Shadow finger whose two flexion joints close in series. Chains
+act independently, each with its own step; a :class:`ChainState` holds one chain's progress.
+Within a chain every moving joint advances with one parameter s: a moving closing joint by
+direction·speed·ds, an attached follower as ratio·q_leader + offset, a detached breakaway
+follower alone.
+
+**GraspIt!'s rule.** A link whose gap to the object, the environment or another hand link
+falls to ``approach_tolerance`` stops every drive that moves it; a breakaway follower whose
+own links have not touched detaches and keeps closing alone to its ``closed`` position (the
+Barrett clutch: a blocked proximal link lets the distal one go on). A closing joint that
+reaches ``closed`` stops there exactly, its followers with it.
+
+**Conservative steps.** A point of link ℓ moves by at most L_ℓ·ds, L_ℓ = Σ_j |dq_j/ds|·ρ_jℓ
+over the moving joints above it (ρ_jℓ from :class:`~drake_grasp.hands.model.HandKinematics`:
+the largest distance of ℓ's points from j's axis, tabulated over the joint between them; 1
+for a prismatic joint). So ds = min_ℓ (d_ℓ − aim)/L_ℓ is safe, aim = tol/4: steps converge
+geometrically into [0, tol] and never land on the exact touching configuration.
+
+**Trial steps, certified.** Conservative steps crawl when a link slides along the surface (its
+gap closes at a small fraction of L). A chain whose gaps closed at the rate r·L on its last
+step tries the longer step 2(d − aim)/(L(1 + r + slack)) per link. The distance is
+L-Lipschitz in s, so with gaps d1 at the start and d2 at the end of a step Δ, every
+configuration in between is at least (d1 + d2 − LΔ)/2 clear; a trial is accepted only if that
+is ≥ min(aim, d2) for every link, otherwise it is redone as the conservative step from its
+start.
+
+**Exact only as needed.** A link's distance is only as exact as its step needs (the pruned
+engine, :mod:`drake_grasp.grasping.distances`, stops at a lower bound ≥ ``need``): not beyond
+the joint limit, not beyond the step a link nearer the tip already allows; always exact below
+2·tol.
+
+**Overshoot guard.** FCL's GJK can overestimate a Box–Convex distance by millimetres (seen:
+3.9 mm reported, 1.0 mm exact; cf. flexible-collision-library/fcl#508), which voids the
+Lipschitz argument for that step. A step that ends in penetration is bisected between the
+last clear value and the penetrating one until the gap is back in [0, tol].
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from drake_grasp.grasping.types import ClosedHand
+
+__all__ = ["Closer", "ChainState"]
+
+log = logging.getLogger("drake_grasp")
+
+#: [m] a reading below -_PENETRATION after a step means the step overshot (module docstring).
+_PENETRATION = 1e-6
+#: Trial steps: 2(d − aim)/(L(1 + rate + _SLACK)), taken when more than _BOLDER times the
+#: conservative step.
+_SLACK, _BOLDER = 0.1, 1.05
+
+
+class _Chain:
+    """The static part of a chain: its drives, joints and links."""
+
+    def __init__(self, drives, kin, link_index, engine):
+        self.drives = list(drives)
+        self.joints = sorted({d.joint for d in drives} | {f.joint for d in drives for f in d.followers})
+        links = set()
+        for d in drives:
+            links.update(kin.moved_by(d.joint))
+        depth = {name: len(kin.ancestors[name]) for name in links}
+        # tip first (the tip usually limits the step), then link order
+        self.links = sorted(links, key=lambda name: (-depth[name], link_index[name]))
+        self.link_geoms = [engine.link_geoms[link_index[name]] for name in self.links]
+        self.moves = {}  # link -> joints of this chain above it
+        for name in self.links:
+            self.moves[name] = set(kin.ancestors[name]) & set(self.joints)
+
+
+class ChainState:
+    """One chain's progress through a closing (the per-finger state).
+
+    Attributes:
+        movers: [(joint, velocity dq/ds, drive)] of the joints advanced by s.
+        attached: [(follower, leader joint)] of the followers riding along.
+        base: joint values at s = 0 of the current mode; s: the parameter now.
+        rest: s at which the first mover reaches its ``closed`` position.
+        links: indices into chain.links of the links the movers move.
+        acc_s, acc_d, acc_L: the last certified s, its gaps and bounds (per link).
+        rate: how fast each gap closed on the last step (fraction of L), None before.
+        trial: s is a trial step awaiting its certificate.
+        lo, hi: bracket after an overshoot (hi None when free).
+        stops: joint name -> reason.
+    """
+
+    __slots__ = ("chain", "movers", "attached", "base", "s", "rest", "limiter", "links", "acc_s",
+                 "acc_d", "acc_L", "rate", "trial", "lo", "hi", "stopped", "detached", "halted", "L")
+
+    def __init__(self, chain: _Chain):
+        self.chain = chain
+        self.detached: set[int] = set()  # follower joints going on alone
+        self.halted: set[int] = set()  # joints that stopped
+        self.stopped = False
+
+
+class Closer:
+    """The closing motion on one simulator's scene, engine and contact reader."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        scene = sim.scene
+        hand, kin, engine = scene.hand, scene.kinematics, sim.engine
+        self.hand, self.kin, self.engine = hand, kin, engine
+        link_index = {name: i for i, name in enumerate(hand.link_names)}
+        self._link_index = link_index
+        # chains: drives connected by shared moved links
+        groups: list[list] = []
+        for d in hand.drives:
+            mine = set(kin.moved_by(d.joint))
+            hit = [g for g in groups if any(mine & set(kin.moved_by(e.joint)) for e in g)]
+            merged = [d] + [e for g in hit for e in g]
+            groups = [g for g in groups if g not in hit] + [merged]
+        order = {d.joint: i for i, d in enumerate(hand.drives)}
+        groups.sort(key=lambda g: min(order[d.joint] for d in g))
+        self.chains = [_Chain(sorted(g, key=lambda d: order[d.joint]), kin, link_index, engine) for g in groups]
+        driven = {name for c in self.chains for name in c.links}
+        self.driven_links = frozenset(driven)
+        self.static_geoms = [h for h in range(len(engine.geoms))
+                             if hand.link_names[engine.link_of[h]] not in driven]
+        self.moving_geoms = [h for h in range(len(engine.geoms))
+                             if hand.link_names[engine.link_of[h]] in driven]
+        self._leader_of = {f.joint: d for d in hand.drives for f in d.followers}
+        self._follower = {f.joint: f for d in hand.drives for f in d.followers}
+        self.joint_names = hand.joint_names
+
+    # ------------------------------------------------------------------ modes
+    def _mode(self, st: ChainState, q: list) -> None:
+        """Sets the movers, attached followers and links of the chain's current mode."""
+        movers, attached = [], []
+        for d in st.chain.drives:
+            if d.joint not in st.halted:
+                movers.append((d.joint, d.direction * d.speed, d))
+                for f in d.followers:
+                    if f.joint not in st.halted and f.joint not in st.detached:
+                        attached.append((f, d.joint))
+            for f in d.followers:
+                if f.joint in st.detached and f.joint not in st.halted:
+                    movers.append((f.joint, f.direction * d.speed * (abs(f.ratio) or 1.0), d))
+        st.movers, st.attached = movers, attached
+        moving = {j for j, _, _ in movers} | {f.joint for f, _ in attached}
+        st.links = [i for i, name in enumerate(st.chain.links) if st.chain.moves[name] & moving]
+        st.stopped = not movers
+        st.base = {j: q[j] for j, _, _ in movers}
+        st.s, st.acc_s, st.lo, st.hi, st.trial = 0.0, None, 0.0, None, False
+        st.rate = None
+        rest, limiter = math.inf, None
+        for j, v, d in movers:
+            closed = d.closed if j == d.joint else self._follower[j].closed
+            r = max((closed - q[j]) / v, 0.0)
+            if r < rest:
+                rest, limiter = r, j
+        st.rest, st.limiter = rest, limiter
+
+    def _config(self, st: ChainState, s: float, q: list) -> None:
+        """Writes the chain's joints at parameter s into q (exactly ``closed`` at s = rest)."""
+        at_rest = s >= st.rest
+        for j, v, d in st.movers:
+            if at_rest and j == st.limiter:
+                q[j] = d.closed if j == d.joint else self._follower[j].closed
+            else:
+                q[j] = st.base[j] + s * v
+        for f, lead in st.attached:
+            q[f.joint] = f.ratio * q[lead] + f.offset
+        st.s = s
+
+    def _bounds(self, st: ChainState, q: list) -> list:
+        """L per chain link index (those of the mode) at configuration q [m per unit s]."""
+        kin, chain = self.kin, st.chain
+        out = {}
+        for i in st.links:
+            name = chain.links[i]
+            total = 0.0
+            anc = chain.moves[name]
+            for j, v, _ in st.movers:
+                if j not in anc:
+                    continue
+                lev = kin.lever(j, name).at(q)
+                for f, lead in st.attached:
+                    if lead == j and f.joint in anc:
+                        lev += abs(f.ratio) * kin.lever(f.joint, name).at(q)
+                total += abs(v) * lev
+            out[i] = total
+        return out
+
+    # ------------------------------------------------------------------ the motion
+    def close(self, X_OH: np.ndarray, preshape) -> ClosedHand:
+        """Closes the hand from the open hand at palm pose ``X_OH`` (module docstring).
+
+        Args:
+            X_OH: (4, 4) palm pose in O [m]; the open hand there must not penetrate anything.
+            preshape: (k,) preshape values.
+
+        Returns:
+            A :class:`~drake_grasp.grasping.types.ClosedHand`. The scene's own context is left
+            with the open hand at X_OH.
+        """
+        sim, engine, hand = self.sim, self.engine, self.hand
+        cfg = sim.config
+        tol = cfg.contact_tolerance
+        s_pre = hand.check_preshape(preshape)
+        q0 = hand.open_joints(s_pre)
+        pos = sim.open_positions(X_OH, q0)
+        scene = sim.scene
+        scene.set_positions(pos)
+        engine.use(sim.query_all)
+        engine.sphere_gaps(range(len(engine.geoms)))  # the open hand = the first closing step
+        engine.open_hand(tuple(s_pre.tolist()))
+        static_pairs, env_contact = engine.pairs_within(self.static_geoms, tol)
+        engine.use(sim.query_close)
+
+        q = q0.tolist()
+        slots = hand.joint_slots.tolist()
+        stop_tol = cfg.approach_tolerance
+        sure = 2.0 * stop_tol  # distances below this are always exact (stop and overshoot tests)
+        engine.sure = sure
+        aim = 0.25 * stop_tol
+        distance, moved, moving_flags = engine.distance, engine.moved, engine.moving
+        states = [ChainState(c) for c in self.chains]
+        stops: dict[str, str] = {}
+        touched: list[str] = []
+        for st in states:
+            self._mode(st, q)
+            st.L = self._bounds(st, q)
+        self._flag_moving(states)
+        set_close = sim.set_close
+        steps = 0
+        for steps in range(1, cfg.max_close_steps + 1):
+            for j in range(len(q)):
+                pos[slots[j]] = q[j]
+            set_close(pos)
+            active = False
+            for st in states:
+                if st.stopped:
+                    continue
+                active = True
+                chain = st.chain
+                L = st.L
+                free = st.hi is None
+                cap = (st.rest - st.s) if free else 0.0
+                span = st.s - st.acc_s if st.trial else 0.0
+                gaps = {}
+                for i in st.links:
+                    Li = L[i]
+                    need = max(aim + Li * cap, sure) if free else sure
+                    if st.trial:
+                        need = max(need, st.acc_L[i] * span - st.acc_d[i] + 2.0 * aim)
+                    d = math.inf
+                    for h in chain.link_geoms[i]:
+                        v = distance(h, need)
+                        if v < d:
+                            d = v
+                    gaps[i] = d
+                    if free and d > stop_tol and Li > 0.0:
+                        cap = min(cap, 2.0 * (d - aim) / Li)
+                    elif d <= stop_tol:
+                        cap = 0.0
+                if st.trial:
+                    st.trial = False
+                    ok = all(gaps[i] >= 0.0 and st.acc_d[i] + gaps[i] - st.acc_L[i] * span >= 2.0 * min(aim, gaps[i])
+                             for i in st.links)
+                    if not ok:  # redo it as the conservative step from its start
+                        step = min(((st.acc_d[i] - aim) / st.acc_L[i] if st.acc_L[i] > 0 else math.inf)
+                                   for i in st.links)
+                        self._advance(st, st.acc_s + min(step, st.rest - st.acc_s), q)
+                        st.rate = {i: 1.0 for i in st.links}
+                        continue
+                if any(d < -_PENETRATION for d in gaps.values()):
+                    if st.acc_s is None:  # penetrating at the open hand: cannot move
+                        self._halt_all(st, stops, "blocked")
+                        self._flag_moving(states)
+                        continue
+                    st.hi = st.s  # overshoot: bisect back
+                    self._advance(st, 0.5 * (st.lo + st.hi), q)
+                    continue
+                if st.acc_s is not None and st.s > st.acc_s:  # how fast the gaps closed
+                    dspan = st.s - st.acc_s
+                    st.rate = {i: (min(max((st.acc_d[i] - gaps[i]) / (st.acc_L[i] * dspan), 0.0), 1.0)
+                                   if st.acc_L[i] > 0 else 0.0) for i in st.links}
+                st.acc_s, st.acc_d, st.acc_L = st.s, gaps, dict(L)
+                hit = [chain.links[i] for i in st.links if gaps[i] <= stop_tol]
+                if hit:
+                    touched.extend(hit)
+                    if self._touch(st, hit, q, stops):
+                        self._flag_moving(states)
+                        if st.stopped:
+                            continue
+                        L = st.L = self._bounds(st, q)
+                        gaps = {i: gaps[i] for i in st.links}
+                        st.acc_s, st.acc_d, st.acc_L = 0.0, gaps, dict(L)
+                        free = True
+                if st.s >= st.rest:  # a mover reached its closed position
+                    while not st.stopped and st.s >= st.rest:
+                        self._at_limit(st, q, stops)
+                    self._flag_moving(states)
+                    if st.stopped:
+                        continue
+                    L = st.L = self._bounds(st, q)
+                    gaps = {i: gaps[i] for i in st.links}
+                    st.acc_s, st.acc_d, st.acc_L = 0.0, gaps, dict(L)
+                    free = True
+                st.lo = st.s
+                if not free:
+                    self._advance(st, 0.5 * (st.lo + st.hi), q)
+                    continue
+                ds = min(((gaps[i] - aim) / L[i] if L[i] > 0 else math.inf) for i in st.links)
+                if st.rate is not None:  # a trial step, if it promises more
+                    bold = min((2.0 * (gaps[i] - aim) / (L[i] * (1.0 + st.rate[i] + _SLACK))
+                                if L[i] > 0 else math.inf) for i in st.links)
+                    if bold > _BOLDER * ds:
+                        ds, st.trial = bold, True
+                rest = st.rest - st.s
+                if ds >= rest:
+                    ds = rest
+                    st.trial = False
+                self._advance(st, st.s + ds, q)
+            if not active:
+                break
+        else:
+            for st in states:
+                if not st.stopped:
+                    self._halt_all(st, stops, "steps")
+            log.debug("close: chains still moving after %d steps", cfg.max_close_steps)
+        # every driven link was last measured where it stopped (stopped links do not move)
+        pairs, env_fingers = engine.pairs_within(self.moving_geoms, tol)
+        contacts = sim.read_contacts(static_pairs + pairs, sim.query_close)
+        for h in range(len(moving_flags)):
+            moving_flags[h] = False
+        return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
+                          env_contact or env_fingers, steps)
+
+    def _advance(self, st: ChainState, s_new: float, q: list) -> None:
+        """Moves the chain to parameter s_new, adding its displacement bounds to ``moved``."""
+        s_old = st.s
+        if s_new < s_old:  # bounds hold from the earlier configuration on
+            self._config(st, s_new, q)
+            L = self._bounds(st, q)
+        else:
+            L = st.L
+            self._config(st, s_new, q)
+        delta = abs(s_new - s_old)
+        moved, chain = self.engine.moved, st.chain
+        for i in st.links:
+            add = L[i] * delta
+            for h in chain.link_geoms[i]:
+                moved[h] += add
+        st.L = self._bounds(st, q) if s_new >= s_old else L
+
+    def _halt_all(self, st: ChainState, stops: dict, reason: str) -> None:
+        for j, _, d in st.movers:
+            stops[self.joint_names[j]] = reason
+            st.halted.add(j)
+        for f, _ in st.attached:
+            stops[self.joint_names[f.joint]] = "coupled"
+            st.halted.add(f.joint)
+        st.movers, st.attached, st.stopped = [], [], True
+
+    def _touch(self, st: ChainState, hit: list, q: list, stops: dict) -> bool:
+        """GraspIt!'s rule for the links ``hit``; True if the chain's mode changed."""
+        chain = st.chain
+        moves_hit = set()
+        for name in hit:
+            moves_hit |= chain.moves[name]
+        changed = False
+        for j, _, d in list(st.movers):
+            if j not in moves_hit:
+                continue
+            changed = True
+            st.halted.add(j)
+            stops[self.joint_names[j]] = "contact"
+            if j == d.joint:
+                for f in d.followers:
+                    if f.joint in st.halted or f.joint in st.detached:
+                        continue
+                    if f.breakaway and f.joint not in moves_hit:
+                        st.detached.add(f.joint)  # the clutch breaks away
+                    else:
+                        st.halted.add(f.joint)
+                        stops[self.joint_names[f.joint]] = "contact" if f.joint in moves_hit else "coupled"
+        if changed:
+            self._mode(st, q)
+        return changed
+
+    def _at_limit(self, st: ChainState, q: list, stops: dict) -> None:
+        j = st.limiter
+        d = next(d for jj, _, d in st.movers if jj == j)
+        st.halted.add(j)
+        stops[self.joint_names[j]] = "limit"
+        if j == d.joint:
+            for f in d.followers:
+                if f.joint not in st.halted and f.joint not in st.detached:
+                    st.halted.add(f.joint)
+                    stops[self.joint_names[f.joint]] = "coupled"
+        self._mode(st, q)
+
+    def _flag_moving(self, states) -> None:
+        flags = self.engine.moving
+        for h in range(len(flags)):
+            flags[h] = False
+        for st in states:
+            if st.stopped:
+                continue
+            for i in st.links:
+                for h in st.chain.link_geoms[i]:
+                    flags[h] = True

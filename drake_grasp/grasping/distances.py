@@ -1,0 +1,333 @@
+"""One pruned distance engine for the approach, the closing motion and the contact patches.
+
+Every distance is a single-pair SceneGraph query (``ComputeSignedDistancePairClosestPoints``,
+~1.5-4 µs; it ignores collision filters), never the all-pairs broadphase (5-70 µs per call on
+decomposed objects even when nothing is in range). Targets of a hand geometry h are the
+anchored pieces (object, then environment) and, for hand self-collision, the other hand
+geometries it may meet (:attr:`DistanceEngine.self_pairs`).
+
+**Cached lower bounds.** Per (h, piece) a lower bound is kept as ``key[h, k] − moved[h]``: the
+key is a bounding-sphere gap or a distance queried earlier, plus the geometry's displacement
+bound ``moved[h]`` [m] at that time (a point that moved by ≤ δ is ≤ δ nearer to anything).
+Pieces are queried nearest bound first until the next bound reaches the best distance so far
+or the distance the caller needs (``need``: a lower bound ≥ need is as good as the exact value
+for the step being taken); each query refreshes its key. After two queries for one geometry,
+if it moved since its last sphere gaps, every key is raised to the current sphere gap. Hand
+pairs keep ``key − moved[a] − moved[b]``.
+
+**Hand pairs that both move.** Two fingers close in the same loop, each deciding its step
+from distances measured before either moved; so a pair whose other geometry is still moving
+reports half its distance (each side may use half the gap): their steps together cannot
+close it. A pair that overlaps in the open hand (by design, e.g. knuckles at some spread) is
+left out of that closing (:meth:`DistanceEngine.open_hand`).
+
+**The approach** orders every (hand geometry, piece) pair by the gap of their bounding spheres
+along the approach line, in closed form (:meth:`DistanceEngine.approach_bounds`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drake_grasp.scene import piece_spheres
+
+__all__ = ["DistanceEngine", "sphere_sweep"]
+
+#: After this many pair queries for one geometry, its bounds are tightened by sphere gaps.
+_REFRESH = 2
+#: Scenes with at most this many pieces are queried pair by pair without sphere pruning.
+_FEW = 1
+#: [m] a hand pair this deep in the open hand is left out of that closing.
+_OVERLAP = 1e-6
+
+
+def sphere_sweep(c: np.ndarray, rc: np.ndarray, z: np.ndarray, C: np.ndarray, R: np.ndarray
+                 ) -> tuple[float, float]:
+    """Spheres (c, rc) moving along c + t z (t ≥ 0) against fixed spheres (C, R).
+
+    Returns:
+        (first t at which any pair overlaps, last t at which any pair overlaps); (inf, inf)
+        when no pair ever overlaps for t ≥ 0.
+    """
+    if len(C) == 0:
+        return math.inf, math.inf
+    w = c[:, None, :] - C[None, :, :]  # (g, p, 3)
+    b = w @ z
+    s = rc[:, None] + R[None, :]
+    disc = b * b - (np.einsum("gpi,gpi->gp", w, w) - s * s)
+    ok = disc >= 0
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    t_in, t_out = -b - root, -b + root
+    ok &= t_out >= 0
+    if not ok.any():
+        return math.inf, math.inf
+    return float(np.maximum(t_in[ok], 0.0).min()), float(t_out[ok].max())
+
+
+class DistanceEngine:
+    """Pruned signed distances between the hand's geometries and everything else.
+
+    Args:
+        scene: the GraspScene.
+        self_collision: check hand pairs (non-adjacent links, minus the description's
+            exclusions, at least one of them moved by a closing drive).
+
+    Attributes:
+        geoms: hand GeometryIds, in link order; link_of: (G,) their link indices.
+        link_geoms: per link index, its geometry indices.
+        fixed_ids: anchored GeometryIds (object pieces first, then environment); n_obj.
+        self_pairs: (a, b) geometry-index pairs checked against each other.
+        moved: (G,) displacement bounds [m] (the closing motion adds to them).
+        moving: (G,) whether a geometry may still move (for hand pairs).
+    """
+
+    def __init__(self, scene, *, self_collision: bool = True):
+        self.scene = scene
+        hand = scene.hand
+        self.link_names = tuple(hand.link_names)
+        geoms, link_of, centres, radii = [], [], [], []
+        for k, name in enumerate(self.link_names):
+            for gid in scene.link_geometry_ids[name]:
+                geoms.append(gid)
+                link_of.append(k)
+                c, r = scene.geometry_sphere[gid]
+                centres.append(c)
+                radii.append(r)
+        self.geoms, self.link_of = geoms, np.array(link_of, dtype=int)
+        self.link_geoms = [[i for i, k in enumerate(link_of) if k == link] for link in range(len(self.link_names))]
+        self.hand_index = {gid: i for i, gid in enumerate(geoms)}
+        self.centre_G = np.array(centres, dtype=float).reshape(-1, 3)
+        self._offset = [bool(np.any(c != 0.0)) for c in self.centre_G]
+        self._offset_any = any(self._offset)
+        self.radius = np.array(radii, dtype=float)
+        self.fixed_ids = list(scene.object_geometry_ids) + list(scene.environment_geometry_ids)
+        self.n_obj = len(scene.object_geometry_ids)
+        env_c, env_r = piece_spheres([p for env in scene.environment for p in env.pieces])
+        self.fixed_c = np.vstack([scene.piece_centres, env_c])
+        self.fixed_r = np.concatenate([scene.piece_radii, env_r])
+        self.few = len(self.fixed_ids) <= _FEW
+        G, P = len(geoms), len(self.fixed_ids)
+        self.key = np.full((G, P), -math.inf)
+        self.moved = np.zeros(G)
+        self.moving = [False] * G
+        self._refreshed = np.zeros(G)
+        self.sure = 0.0  # set by the closing motion: distances below are always exact
+        # hand pairs
+        kin = scene.kinematics
+        driven = set()
+        for d in hand.drives:
+            driven.update(kin.moved_by(d.joint))
+            for f in d.followers:
+                driven.update(kin.moved_by(f.joint))
+        self.driven_links = frozenset(driven)
+        adjacent = set()
+        plant, inst = hand.plant, hand.model_instance
+        for j in plant.GetJointIndices(inst):
+            joint = plant.get_joint(j)
+            adjacent.add(frozenset((joint.parent_body().name(), joint.child_body().name())))
+        exclude = {frozenset(p) for p in hand.desc.self_collision_exclude}
+        pairs = []
+        if self_collision:
+            for a in range(G):
+                for b in range(a + 1, G):
+                    la, lb = self.link_names[link_of[a]], self.link_names[link_of[b]]
+                    if la == lb or frozenset((la, lb)) in adjacent or frozenset((la, lb)) in exclude:
+                        continue
+                    if la in driven or lb in driven:
+                        pairs.append((a, b))
+        self.self_pairs = pairs
+        self.pairs_of: list[list[tuple[int, int]]] = [[] for _ in range(G)]  # h -> [(other, pair index)]
+        for i, (a, b) in enumerate(pairs):
+            self.pairs_of[a].append((b, i))
+            self.pairs_of[b].append((a, i))
+        self.pair_key = np.full(len(pairs), -math.inf)
+        self._pair_off: set[int] = set()
+        self._open_cache: tuple | None = None
+        self._query = None
+        self._pair = None
+        self._pose = None
+
+    # ------------------------------------------------------------------ queries
+    def use(self, query) -> None:
+        """Queries go to ``query`` (a QueryObject) from now on."""
+        self._query = query
+        self._pair = query.ComputeSignedDistancePairClosestPoints
+        self._pose = query.GetPoseInWorld
+
+    def centre(self, h: int) -> np.ndarray:
+        """World position of geometry h's bounding-sphere centre (current query's poses)."""
+        X = self._pose(self.geoms[h])
+        return X.multiply(self.centre_G[h]) if self._offset[h] else X.translation()
+
+    def centres(self, hs) -> np.ndarray:
+        return np.array([self.centre(h) for h in hs]).reshape(-1, 3)
+
+    def sphere_gaps(self, hs) -> None:
+        """Sets the piece keys of geometries ``hs`` to their bounding-sphere gaps at the current
+        poses and their ``moved`` to 0 (the start of a closing)."""
+        hs = list(hs)
+        if not hs:
+            return
+        self.moved[hs] = 0.0
+        self._refreshed[hs] = 0.0
+        if not self.few:
+            c = self.centres(hs)
+            diff = c[:, None, :] - self.fixed_c
+            rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
+            rows -= self.fixed_r
+            rows -= self.radius[hs][:, None]
+            self.key[hs] = rows
+        if self.self_pairs:
+            c_all = self.centres(range(len(self.geoms)))
+            a = np.array([p[0] for p in self.self_pairs])
+            b = np.array([p[1] for p in self.self_pairs])
+            self.pair_key[:] = (np.linalg.norm(c_all[a] - c_all[b], axis=1) - self.radius[a] - self.radius[b])
+
+    def open_hand(self, preshape_key) -> None:
+        """At the open hand (after :meth:`sphere_gaps`): leaves out the hand pairs that overlap
+        there (cached per preshape: the open hand depends on it only)."""
+        if not self.self_pairs:
+            return
+        if self._open_cache is not None and self._open_cache[0] == preshape_key:
+            self._pair_off = self._open_cache[1]
+            return
+        off = set()
+        pair = self._pair
+        for i, (a, b) in enumerate(self.self_pairs):
+            if self.pair_key[i] < 0.0 and pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP:
+                off.add(i)
+        self._pair_off = off
+        self._open_cache = (preshape_key, off)
+
+    def distance(self, h: int, need: float) -> float:
+        """Signed distance [m] of geometry h to the pieces and its hand partners: exact if below
+        ``need``, else a lower bound ≥ ``need`` (module docstring)."""
+        best = self._piece_distance(h, need)
+        partners = self.pairs_of[h]
+        if partners:
+            moved, key, off = self.moved, self.pair_key, self._pair_off
+            m_h = moved[h]
+            for g, i in partners:
+                if i in off:
+                    continue
+                both = self.moving[g]
+                bound = key[i] - m_h - moved[g]
+                if both:
+                    bound *= 0.5
+                if bound >= best or bound >= need:
+                    continue
+                v = self._pair(self.geoms[h], self.geoms[g]).distance
+                key[i] = v + m_h + moved[g]
+                if both:
+                    v *= 0.5
+                if v < best:
+                    best = v
+        return best
+
+    def _piece_distance(self, h: int, need: float) -> float:
+        ids = self.fixed_ids
+        g = self.geoms[h]
+        pair = self._pair
+        if self.few:
+            return min([pair(g, f).distance for f in ids]) if ids else math.inf
+        key, m, best = self.key[h], float(self.moved[h]), math.inf
+        refresh = m > self._refreshed[h]  # sphere gaps would be tighter than the decayed bounds
+        while True:
+            bounds, queried = key.tolist(), 0
+            for k in key.argsort().tolist():
+                bound = bounds[k] - m
+                if bound >= best:
+                    return best
+                if bound >= need:
+                    return bound
+                if queried == _REFRESH and refresh:
+                    break
+                v = pair(g, ids[k]).distance
+                key[k] = v + m
+                queried += 1
+                if v < best:
+                    best = v
+            else:
+                return best
+            # many candidates: tighten every piece's bound by its bounding-sphere gap now
+            diff = self.fixed_c - self.centre(h)
+            gaps = np.sqrt(np.einsum("pi,pi->p", diff, diff))
+            gaps += m - self.radius[h]
+            gaps -= self.fixed_r
+            np.maximum(key, gaps, out=key)
+            self._refreshed[h], refresh = m, False
+
+    def pairs_within(self, hs, tol: float) -> tuple[list, bool]:
+        """The hand–object SignedDistancePairs within ``tol`` of geometries ``hs`` (pieces pruned
+        by the cached bounds), and whether any of them is within ``tol`` of the environment."""
+        out, env = [], False
+        ids, geoms, n_obj, pair = self.fixed_ids, self.geoms, self.n_obj, self._pair
+        for h in hs:
+            g = geoms[h]
+            ks = range(len(ids)) if self.few else np.flatnonzero(self.key[h] <= tol + self.moved[h]).tolist()
+            for k in ks:
+                r = pair(g, ids[k])
+                if r.distance <= tol:
+                    if k < n_obj:
+                        out.append(r)
+                    else:
+                        env = True
+        return out, env
+
+    def all_pairs_within(self, tol: float) -> tuple[list, bool]:
+        """:meth:`pairs_within` for every hand geometry, pruned by sphere gaps at the current
+        poses (no cached state used or changed)."""
+        out, env = [], False
+        if not self.geoms:
+            return out, env
+        c = self.centres(range(len(self.geoms)))
+        gaps = (np.linalg.norm(c[:, None, :] - self.fixed_c[None], axis=2)
+                - self.radius[:, None] - self.fixed_r[None])
+        pair, geoms, ids = self._pair, self.geoms, self.fixed_ids
+        for h, k in zip(*np.nonzero(gaps <= tol)):
+            r = pair(geoms[h], ids[k])
+            if r.distance <= tol:
+                if k < self.n_obj:
+                    out.append(r)
+                else:
+                    env = True
+        return out, env
+
+    def self_distances(self) -> list[tuple[str, str, float]]:
+        """(link, link, signed distance [m]) of every checked hand pair at the current poses
+        (exact; for tests and benchmarks)."""
+        return [(self.link_names[self.link_of[a]], self.link_names[self.link_of[b]],
+                 self._pair(self.geoms[a], self.geoms[b]).distance) for a, b in self.self_pairs]
+
+    # ------------------------------------------------------------------ the approach
+    def approach_bounds(self, z: np.ndarray):
+        """For a rigid translation along z from the current poses: (first entry, last exit of the
+        object, a function t -> (order, lower bounds) of all (geometry, piece) pairs)."""
+        c = self.centres(range(len(self.geoms)))
+        enter, exit_obj = sphere_sweep(c, self.radius, z, self.fixed_c[:self.n_obj], self.fixed_r[:self.n_obj])
+        if len(self.fixed_ids) > self.n_obj:
+            enter = min(enter, sphere_sweep(c, self.radius, z, self.fixed_c[self.n_obj:],
+                                            self.fixed_r[self.n_obj:])[0])
+        w = c[:, None, :] - self.fixed_c[None, :, :]
+        ww, wz = np.einsum("gpi,gpi->gp", w, w).ravel(), (w @ z).ravel()
+        reach = (self.radius[:, None] + self.fixed_r[None, :]).ravel()
+        return enter, exit_obj, (ww, wz, reach)
+
+    def approach_gap(self, t: float, bounds) -> float:
+        """The exact least distance of the hand translated by t (poses already set): pairs in
+        order of their sphere gap along the line until a sphere gap exceeds the best."""
+        ww, wz, reach = bounds
+        lb = np.sqrt(np.maximum(ww + (2.0 * t) * wz + t * t, 0.0)) - reach
+        order = np.argsort(lb)
+        P = len(self.fixed_ids)
+        gap = math.inf
+        pair, geoms, ids = self._pair, self.geoms, self.fixed_ids
+        for k, bound in zip(order.tolist(), lb[order].tolist()):
+            if bound >= gap:
+                break
+            v = pair(geoms[k // P], ids[k % P]).distance
+            if v < gap:
+                gap = v
+        return gap
