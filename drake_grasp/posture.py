@@ -1,18 +1,24 @@
-"""The hand's starting posture x_sp (paper §5.1.1, eq. 17-21).
+"""The hand's starting posture x_sp (paper §5.1.1, eq. 17-21), for any hand.
 
-The planner searches over the seven numbers
+The planner searches over the 6 + k numbers
 
-    x_sp = [θ1 θ2 θ3 θ4 q1 q2 ρs]                                           (eq. 20)
+    x_sp = [θ1 θ2 s_1 … s_k θ4 q1 q2 ρs]                                    (eq. 20)
+
+(for the Barrett hand k = 1 and s_1 = θ3, the spread: the paper's seven numbers exactly; a
+parallel gripper has k = 0):
 
 - θ1, θ2 [rad]: azimuth and polar angle of the palm origin o_h on a sphere of radius ρh
   about the object's centre of mass o (eq. 17);
 - q1, q2 [rad], ρs [m]: spherical coordinates of the point o_s inside the object at which the
   palm normal z_h points (eq. 18, 19);
 - θ4 [rad]: roll of the palm about z_h;
-- θ3 [rad]: the Barrett spread angle (the proximal angles start at 0).
+- s_1 … s_k: the hand's preshape values (``preshape`` of its description), which do not move
+  while closing (Barrett: θ3 [rad], the spread; the proximal angles start at 0).
 
-All are non-negative and bounded by [2π π π 2π 2π π r] (eq. 21), r being the object's radius
-about o. θ1, θ4 and q1 are periodic (period 2π); see :data:`PERIODIC`.
+All are bounded by [0 0 s_lo 0 0 0 0] ≤ x_sp ≤ [2π π s_hi 2π 2π π r] (eq. 21, with the
+preshape ranges for θ3's [0, π]), r being the object's radius about o. θ1, θ4 and q1 are
+periodic (period 2π); see :func:`periodic`. The palm pose depends on θ1 θ2 θ4 q1 q2 ρs only;
+its z axis is the approach axis (the hand model turns it onto the hand's own approach axis).
 
 **The roll reference (not specified by the paper).** The paper says only that x_h, y_h follow
 "a basic rotation about z_h by θ4". We fix the reference x axis as the azimuthal unit vector
@@ -38,14 +44,8 @@ from drake_grasp.errors import InputError
 
 TWO_PI = 2.0 * np.pi
 
-#: Which of the seven x_sp coordinates are periodic angles (θ1, θ4, q1), period 2π.
+#: Which of the Barrett hand's seven x_sp coordinates are periodic angles (θ1, θ4, q1).
 PERIODIC = np.array([True, False, False, True, True, False, False])
-
-#: Radius [m] of a ball about the palm frame origin H (on the palm surface) containing the open
-#: Barrett hand at any spread and finger angle: no point of a finger is farther from H than the
-#: sum of the D-H lengths Aw + A1 + A2 + A3 + D3 = 0.2045 m (see drake_grasp.hand), plus ~15 mm
-#: of link thickness; the palm's back reaches ~0.1 m. The simulation may refine it from the URDF.
-HAND_CLEARANCE = 0.22
 
 #: Extra gap [m] between the open hand and the object's bounding sphere at the start.
 APPROACH_MARGIN = 0.01
@@ -78,25 +78,45 @@ class StartingPosture:
         return self.theta3
 
 
-def posture_bounds(radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Box bounds of x_sp, eq. 21: 0 ≤ x_sp ≤ [2π π π 2π 2π π r].
+def periodic(k: int = 1) -> np.ndarray:
+    """(6 + k,) which x_sp coordinates are periodic angles (θ1, θ4, q1), period 2π."""
+    out = np.zeros(6 + int(k), dtype=bool)
+    out[[0, 2 + k, 3 + k]] = True
+    return out
+
+
+def split_x_sp(x_sp) -> tuple[np.ndarray, np.ndarray]:
+    """(pose part [θ1 θ2 θ4 q1 q2 ρs] (6,), preshape part [s_1 … s_k] (k,)) of an x_sp."""
+    x = _as_x_sp(x_sp)
+    k = len(x) - 6
+    return np.concatenate([x[:2], x[2 + k:]]), x[2:2 + k].copy()
+
+
+def posture_bounds(radius: float, preshape_lower=(0.0,), preshape_upper=(np.pi,)
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Box bounds of x_sp, eq. 21: [0 0 s_lo 0 0 0 0] ≤ x_sp ≤ [2π π s_hi 2π 2π π r].
 
     Args:
         radius: r [m], the largest distance from the centre of mass to the object's surface.
+        preshape_lower, preshape_upper: (k,) the preshape ranges (default: Barrett's spread
+            θ3 ∈ [0, π]); ``HandModel.preshape_lower`` / ``preshape_upper``.
 
     Returns:
-        (lower, upper), two (7,) float arrays.
+        (lower, upper), two (6 + k,) float arrays.
     """
     r = float(radius)
     if not np.isfinite(r) or r <= 0.0:
         raise InputError(f"object radius must be a finite positive length [m], got {radius!r}")
-    lower = np.zeros(7)
-    upper = np.array([TWO_PI, np.pi, np.pi, TWO_PI, TWO_PI, np.pi, r])
+    lo = np.asarray(preshape_lower, dtype=float).reshape(-1)
+    hi = np.asarray(preshape_upper, dtype=float).reshape(-1)
+    if lo.shape != hi.shape or not np.all(lo < hi):
+        raise InputError(f"preshape ranges {lo.tolist()}..{hi.tolist()} must be lower < upper")
+    lower = np.concatenate([[0.0, 0.0], lo, np.zeros(4)])
+    upper = np.concatenate([[TWO_PI, np.pi], hi, [TWO_PI, TWO_PI, np.pi, r]])
     return lower, upper
 
 
-def approach_radius(obj_radius: float, clearance: float = HAND_CLEARANCE,
-                    margin: float = APPROACH_MARGIN) -> float:
+def approach_radius(obj_radius: float, clearance: float, margin: float = APPROACH_MARGIN) -> float:
     """ρh [m] such that the open hand starts clear of the object's bounding sphere.
 
     Every point of the hand lies within ``clearance`` of the palm origin o_h, and |o_h| = ρh,
@@ -105,7 +125,8 @@ def approach_radius(obj_radius: float, clearance: float = HAND_CLEARANCE,
 
     Args:
         obj_radius: r [m], the object's radius about its centre of mass.
-        clearance: radius [m] of a ball about the palm origin containing the open hand.
+        clearance: radius [m] of a ball about the palm origin containing the open hand: the
+            hand's reach (``HandKinematics.reach``, from its URDF).
         margin: extra gap [m].
     """
     for name, value in (("obj_radius", obj_radius), ("clearance", clearance), ("margin", margin)):
@@ -122,33 +143,33 @@ def palm_position(x_sp, rho_h: float) -> np.ndarray:
 
 def target_point(x_sp) -> np.ndarray:
     """o_s [m], eq. 18: the point the palm normal aims at, (3,) in frame O."""
-    x = _as_x_sp(x_sp)
-    return x[6] * _unit_spherical(x[4], x[5])
+    x = split_x_sp(x_sp)[0]
+    return x[5] * _unit_spherical(x[3], x[4])
 
 
 def palm_pose(x_sp, rho_h: float) -> np.ndarray:
     """X_OH: the palm frame H in the object frame O at the starting posture (eq. 17-19).
 
     Args:
-        x_sp: (7,) starting posture, eq. 20.
+        x_sp: (6 + k,) starting posture, eq. 20.
         rho_h: ρh [m], radius of the approach sphere; must exceed ρs.
 
     Returns:
         (4, 4) homogeneous transform; its z column is z_h (eq. 19), its origin o_h (eq. 17),
         its x column the θ4-rotated reference described in the module docstring.
     """
-    x = _as_x_sp(x_sp)
+    x = split_x_sp(x_sp)[0]  # [θ1 θ2 θ4 q1 q2 ρs]
     rho_h = float(rho_h)
-    if not np.isfinite(rho_h) or rho_h <= x[6]:
-        raise InputError(f"rho_h must exceed rho_s = {x[6]:.6g} m, got {rho_h!r}; "
-                         "use approach_radius(object radius)")
+    if not np.isfinite(rho_h) or rho_h <= x[5]:
+        raise InputError(f"rho_h must exceed rho_s = {x[5]:.6g} m, got {rho_h!r}; "
+                         "use approach_radius(object radius, hand reach)")
     o_h = palm_position(x, rho_h)
     z_h = target_point(x) - o_h
     z_h /= np.linalg.norm(z_h)
     e_phi = np.array([-np.sin(x[0]), np.cos(x[0]), 0.0])
     x_ref = e_phi - (e_phi @ z_h) * z_h
     x_ref /= np.linalg.norm(x_ref)
-    x_h = np.cos(x[3]) * x_ref + np.sin(x[3]) * np.cross(z_h, x_ref)
+    x_h = np.cos(x[2]) * x_ref + np.sin(x[2]) * np.cross(z_h, x_ref)
     y_h = np.cross(z_h, x_h)
     X_OH = np.eye(4)
     X_OH[:3, 0], X_OH[:3, 1], X_OH[:3, 2], X_OH[:3, 3] = x_h, y_h, z_h, o_h
@@ -162,8 +183,9 @@ def _unit_spherical(azimuth: float, polar: float) -> np.ndarray:
 
 def _as_x_sp(x_sp) -> np.ndarray:
     x = np.asarray(x_sp, dtype=float)
-    if x.shape != (7,):
-        raise InputError(f"x_sp must have shape (7,) [θ1 θ2 θ3 θ4 q1 q2 ρs], got {x.shape}")
+    if x.ndim != 1 or len(x) < 6:
+        raise InputError(f"x_sp must have shape (6 + k,) [θ1 θ2 s_1..s_k θ4 q1 q2 ρs] (Barrett: 7), "
+                         f"got {x.shape}")
     if not np.all(np.isfinite(x)):
         raise InputError(f"x_sp must be finite, got {x.tolist()}")
     return x

@@ -1,4 +1,4 @@
-"""The grasp scene: one MultibodyPlant + SceneGraph with the floating hand, the object and obstacles.
+"""The grasp scene: one MultibodyPlant + SceneGraph with a floating hand, the object and obstacles.
 
 The object frame O is the world frame: the object's convex pieces and the environment's are
 anchored to the world body with the identity pose, so every point and normal a query returns is
@@ -6,9 +6,11 @@ already in O. The hand's palm is a free body whose pose is X_OH. The diagram is 
 :meth:`GraspScene.set_configuration` writes positions into the one plant context and the
 distance/collision queries read the one QueryObject (SceneGraph updates poses lazily).
 
-Filtered pairs: hand-hand (all of them: the fingers' links overlap at the joints by design),
-object-object (pieces of a decomposition touch) and object-environment. Only proximity roles
-(no hydroelastic properties) are assigned.
+The hand is any described hand (:mod:`drake_grasp.hands`, default ``"barrett"``), added by
+:class:`~drake_grasp.hands.model.HandModel`. Filtered pairs: hand-hand (the links overlap at
+the joints by design; the closing motion checks the pairs that matter itself, with
+single-pair queries, which ignore filters), object-object (pieces of a decomposition touch)
+and object-environment. Only proximity roles (no hydroelastic properties) are assigned.
 
 Geometry. Every object piece is a ``Convex`` built in memory from the piece's vertices;
 SceneGraph's signed distance to a Convex uses the piece's convex hull (exact for the pieces of a
@@ -43,8 +45,8 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_grasp.errors import InputError
-from drake_grasp.hand import BarrettHand, HandPosture
-from drake_grasp.paths import BARRETT_URDF
+from drake_grasp.hands.model import HandModel
+from drake_grasp.hands.shapes import bounding_sphere
 
 log = logging.getLogger("drake_grasp")
 
@@ -123,22 +125,6 @@ def object_side(pair, piece_of: dict):
     return piece, pair.id_A, pair.p_BCb, -pair.nhat_BA_W
 
 
-def shape_bounding_radius(shape) -> float:
-    """Radius of a ball about a centred primitive's frame origin that contains it [m].
-
-    Box, Cylinder, Capsule and Sphere; +inf for any other shape (nothing can be pruned).
-    """
-    if isinstance(shape, Box):
-        return 0.5 * math.sqrt(shape.width() ** 2 + shape.depth() ** 2 + shape.height() ** 2)
-    if isinstance(shape, Cylinder):
-        return math.hypot(shape.radius(), 0.5 * shape.length())
-    if isinstance(shape, Capsule):
-        return shape.radius() + 0.5 * shape.length()
-    if isinstance(shape, Sphere):
-        return shape.radius()
-    return math.inf  # unknown shape: never prune
-
-
 def _obj_text(mesh) -> str:
     v = np.asarray(mesh.vertices, dtype=float)
     f = np.asarray(mesh.faces, dtype=np.int64) + 1
@@ -148,19 +134,20 @@ def _obj_text(mesh) -> str:
 
 
 class GraspScene:
-    """A plant and SceneGraph holding a floating Barrett hand, one object and its environment.
+    """A plant and SceneGraph holding a floating hand, one object and its environment.
 
     Args:
         obj: the grasped object (a ``drake_grasp.objects.GraspObject``): ``name``, ``mesh``
             (in O, for illustration) and ``pieces`` (convex meshes in O, for proximity).
         environment: obstacles (GraspObjects) already expressed in the object's frame O.
-        hand_urdf: the hand model.
+        hand: a shipped hand name, a hand YAML path or a HandDescription (default "barrett").
 
     Attributes:
         plant, scene_graph, diagram: the Drake systems (the plant is continuous, time_step 0;
             nothing is simulated).
         context, plant_context, scene_graph_context: the one diagram context and its parts.
-        hand: the :class:`BarrettHand`.
+        hand: the :class:`~drake_grasp.hands.model.HandModel`.
+        kinematics: its :class:`~drake_grasp.hands.model.HandKinematics` (bounds, reach).
         object_geometry_ids: (n_pieces,) GeometryIds of the object's pieces, in piece order.
         environment_geometry_ids: GeometryIds of all environment pieces.
         link_geometry_ids: link name -> tuple of that link's collision GeometryIds.
@@ -168,9 +155,11 @@ class GraspScene:
         piece_planes: per piece, its face planes (:func:`face_planes`).
         piece_centres, piece_radii: (n_pieces, 3), (n_pieces,) bounding spheres of the pieces [m].
         geometry_radius: hand GeometryId -> radius of a ball about its frame containing it [m].
+        geometry_sphere: hand GeometryId -> (centre (3,) in the geometry's frame, radius) of
+            a ball containing it [m].
     """
 
-    def __init__(self, obj, environment: Sequence = (), *, hand_urdf: Path | str = BARRETT_URDF):
+    def __init__(self, obj, environment: Sequence = (), *, hand="barrett"):
         _check_grasp_object(obj, "obj")
         environment = tuple(environment)
         for env in environment:
@@ -180,7 +169,7 @@ class GraspScene:
 
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        self.hand = BarrettHand.add_to(plant, urdf=hand_urdf)
+        self.hand = HandModel.add_to(plant, hand)
         world = plant.world_body()
         friction = CoulombFriction(1.0, 1.0)  # the paper's μ; unused by the queries
 
@@ -231,17 +220,21 @@ class GraspScene:
         self.scene_graph_context = scene_graph.GetMyContextFromRoot(self.context)
         self._query = scene_graph.get_query_output_port().Eval(self.scene_graph_context)
         inspector = self._query.inspector()
-        self.geometry_radius = {g: shape_bounding_radius(inspector.GetShape(g)) for g in self._link_of}
+        self.geometry_sphere = {g: bounding_sphere(inspector.GetShape(g), where=self._link_of[g])
+                                for g in self._link_of}
+        self.geometry_radius = {g: float(np.linalg.norm(c)) + r for g, (c, r) in self.geometry_sphere.items()}
+        self.kinematics = self.hand.kinematics(inspector)
         log.debug("GraspScene: %d object pieces, %d environment pieces, %d hand geometries",
                   len(self.object_geometry_ids), len(env_ids), len(self._link_of))
 
     # ---- configuration -------------------------------------------------------------------
-    def set_configuration(self, X_OH, posture: HandPosture) -> None:
-        """Places the palm frame H at ``X_OH`` (RigidTransform or 4x4, [m]) in O with ``posture``."""
-        self.hand.set(self.plant, self.plant_context, X_OH, posture)
+    def set_configuration(self, X_OH, joints) -> None:
+        """Places the palm frame H at ``X_OH`` (RigidTransform or 4x4, [m]) in O with the hand's
+        joint vector ``joints`` ((n,) in ``hand.joint_names`` order, or {name: value})."""
+        self.hand.set(self.plant, self.plant_context, X_OH, joints)
 
     def set_positions(self, q: np.ndarray) -> None:
-        """Writes the hand's (15,) positions (as from :meth:`BarrettHand.positions`) directly."""
+        """Writes the hand model instance's positions (as from :meth:`HandModel.positions`) directly."""
         self.plant.SetPositions(self.plant_context, self.hand.model_instance, q)
 
     def query_object(self) -> QueryObject:
@@ -300,8 +293,9 @@ class GraspScene:
             if len(pieces) == 1:
                 best = min(best, query.ComputeSignedDistancePairClosestPoints(g, pieces[0]).distance)
                 continue
-            c = query.GetPoseInWorld(g).translation()
-            gaps = np.linalg.norm(self.piece_centres - c, axis=1) - self.piece_radii - self.geometry_radius[g]
+            centre, radius = self.geometry_sphere[g]
+            c = query.GetPoseInWorld(g).multiply(centre)
+            gaps = np.linalg.norm(self.piece_centres - c, axis=1) - self.piece_radii - radius
             for k in np.argsort(gaps):
                 if gaps[k] > best and gaps[k] > 0.0:
                     break

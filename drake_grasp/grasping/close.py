@@ -94,7 +94,8 @@ class ChainState:
     """
 
     __slots__ = ("chain", "movers", "attached", "base", "s", "rest", "limiter", "links", "acc_s",
-                 "acc_d", "acc_L", "rate", "trial", "lo", "hi", "stopped", "detached", "halted", "L")
+                 "acc_d", "acc_L", "rate", "trial", "lo", "hi", "stopped", "detached", "halted", "L",
+                 "moved_trial")
 
     def __init__(self, chain: _Chain):
         self.chain = chain
@@ -132,6 +133,100 @@ class Closer:
         self._leader_of = {f.joint: d for d in hand.drives for f in d.followers}
         self._follower = {f.joint: f for d in hand.drives for f in d.followers}
         self.joint_names = hand.joint_names
+        self.never_meet = self._never_meet(sim)
+        engine.never = set(self.never_meet)
+
+    def _never_meet(self, sim, cells: int = 24, budget: int = 1200) -> list[int]:
+        """Hand pairs that no closing can bring into contact, whatever the preshape: pairs whose
+        relative pose depends only on the joints of one chain (a finger against its own
+        knuckle, say), at least ``margin`` apart over the chain's whole reachable joint region
+        (every leader from open to closed, every breakaway follower from its coupled value to
+        its closed). The region is sampled on a grid; between grid points a link moves by at
+        most Σ ρ·h/2, which the margin covers. Computed once per hand, in the closing context.
+        """
+        engine, kin, hand = self.engine, self.kin, self.hand
+        if not engine.self_pairs:
+            return []
+        chain_of = {}
+        for c in self.chains:
+            for j in c.joints:
+                chain_of[j] = c
+        out = []
+        tol = sim.config.contact_tolerance
+        base = hand.open_joints(hand.preshape_lower)
+        pos = np.zeros(hand.num_positions)
+        X = np.eye(4)
+        engine_pair = sim.query_close.ComputeSignedDistancePairClosestPoints
+        grids = {}
+        for i, (a, b) in enumerate(engine.self_pairs):
+            la, lb = (hand.link_names[engine.link_of[h]] for h in (a, b))
+            diff = set(kin.ancestors[la]) ^ set(kin.ancestors[lb])
+            chains = {id(chain_of.get(j)) for j in diff}
+            if not diff or len(chains) != 1 or any(j not in chain_of for j in diff):
+                continue
+            chain = chain_of[next(iter(diff))]
+            key = id(chain)
+            if key not in grids:
+                grids[key] = self._region_grid(chain, cells, budget)
+            configs, margins = grids[key]
+            if configs is None:
+                continue
+            margin = sum(h_j * max(kin.lever(j, la).max, kin.lever(j, lb).max) for j, h_j in margins.items()
+                         if j in diff)
+            best = math.inf
+            for qc in configs:
+                q = base.copy()
+                for j, v in qc.items():
+                    q[j] = v
+                hand.positions(X, q, out=pos)
+                sim.set_close(pos)
+                best = min(best, engine_pair(engine.geoms[a], engine.geoms[b]).distance)
+                if best <= margin + tol:
+                    break
+            if best > margin + tol:
+                out.append(i)
+        return out
+
+    def _region_grid(self, chain, cells: int, budget: int):
+        """Grid configurations {joint: value} over a chain's reachable closing region, and the
+        half grid step per independent joint (None when the region has too many dimensions)."""
+        dims = []  # (joint, lo, hi, kind): a drive's leader, or a breakaway follower
+        for d in chain.drives:
+            dims.append((d.joint, d.open, d.closed, d, None))
+            for f in d.followers:
+                if f.breakaway:
+                    dims.append((f.joint, None, f.closed, d, f))
+        n = max(2, int(round(budget ** (1.0 / len(dims))))) if dims else 0
+        n = min(n, cells + 1)
+        if n ** len(dims) > budget * 2:
+            return None, {}
+        axes = [np.linspace(0.0, 1.0, n) for _ in dims]
+        configs = []
+        for u in (np.array(np.meshgrid(*axes, indexing="ij")).reshape(len(dims), -1).T):
+            qc = {}
+            for (j, lo, hi, d, f), t in zip(dims, u):
+                if f is None:
+                    qc[j] = lo + t * (hi - lo)
+            for d in chain.drives:
+                for f in d.followers:
+                    qc[f.joint] = f.ratio * qc[d.joint] + f.offset
+            for (j, lo, hi, d, f), t in zip(dims, u):
+                if f is not None:
+                    start = qc[j]
+                    qc[j] = start + t * (hi - start)
+            configs.append(qc)
+        half = {}
+        for (j, lo, hi, d, f) in dims:
+            span = abs(hi - (lo if lo is not None else f.ratio * d.open + f.offset))
+            if f is not None:  # the follower's own span is largest at the leader's open end
+                span = max(abs(f.closed - (f.ratio * d.open + f.offset)), abs(f.closed - (f.ratio * d.closed + f.offset)))
+            half[j] = 0.5 * span / (n - 1)
+        # attached followers move with their leader: fold their lever into the leader's step
+        for d in chain.drives:
+            for f in d.followers:
+                if not f.breakaway and d.joint in half:
+                    half.setdefault(f.joint, abs(f.ratio) * half[d.joint])
+        return configs, half
 
     # ------------------------------------------------------------------ modes
     def _mode(self, st: ChainState, q: list) -> None:
@@ -224,20 +319,22 @@ class Closer:
         sure = 2.0 * stop_tol  # distances below this are always exact (stop and overshoot tests)
         engine.sure = sure
         aim = 0.25 * stop_tol
-        distance, moved, moving_flags = engine.distance, engine.moved, engine.moving
+        distance, moved = engine.distance, engine.moved
+        pairs_on = bool(engine.self_pairs)
         states = [ChainState(c) for c in self.chains]
         stops: dict[str, str] = {}
         touched: list[str] = []
         for st in states:
             self._mode(st, q)
             st.L = self._bounds(st, q)
-        self._flag_moving(states)
         set_close = sim.set_close
         steps = 0
         for steps in range(1, cfg.max_close_steps + 1):
             for j in range(len(q)):
                 pos[slots[j]] = q[j]
             set_close(pos)
+            if pairs_on:
+                engine.moved_at_set[:] = moved
             active = False
             for st in states:
                 if st.stopped:
@@ -249,6 +346,7 @@ class Closer:
                 cap = (st.rest - st.s) if free else 0.0
                 span = st.s - st.acc_s if st.trial else 0.0
                 gaps = {}
+                engine.waiting = False
                 for i in st.links:
                     Li = L[i]
                     need = max(aim + Li * cap, sure) if free else sure
@@ -264,9 +362,15 @@ class Closer:
                         cap = min(cap, 2.0 * (d - aim) / Li)
                     elif d <= stop_tol:
                         cap = 0.0
+                if engine.waiting:  # a partner stepped into range this iteration: measure again
+                    continue
                 if st.trial:
                     st.trial = False
-                    ok = all(gaps[i] >= 0.0 and st.acc_d[i] + gaps[i] - st.acc_L[i] * span >= 2.0 * min(aim, gaps[i])
+                    cert = gaps
+                    if pairs_on:  # hand partners that stepped after this trial was taken
+                        cert = {i: gaps[i] - engine.partner_moved(chain.link_geoms[i], st.moved_trial)
+                                for i in st.links}
+                    ok = all(cert[i] >= 0.0 and st.acc_d[i] + cert[i] - st.acc_L[i] * span >= 2.0 * min(aim, cert[i])
                              for i in st.links)
                     if not ok:  # redo it as the conservative step from its start
                         step = min(((st.acc_d[i] - aim) / st.acc_L[i] if st.acc_L[i] > 0 else math.inf)
@@ -277,7 +381,6 @@ class Closer:
                 if any(d < -_PENETRATION for d in gaps.values()):
                     if st.acc_s is None:  # penetrating at the open hand: cannot move
                         self._halt_all(st, stops, "blocked")
-                        self._flag_moving(states)
                         continue
                     st.hi = st.s  # overshoot: bisect back
                     self._advance(st, 0.5 * (st.lo + st.hi), q)
@@ -291,7 +394,6 @@ class Closer:
                 if hit:
                     touched.extend(hit)
                     if self._touch(st, hit, q, stops):
-                        self._flag_moving(states)
                         if st.stopped:
                             continue
                         L = st.L = self._bounds(st, q)
@@ -301,7 +403,6 @@ class Closer:
                 if st.s >= st.rest:  # a mover reached its closed position
                     while not st.stopped and st.s >= st.rest:
                         self._at_limit(st, q, stops)
-                    self._flag_moving(states)
                     if st.stopped:
                         continue
                     L = st.L = self._bounds(st, q)
@@ -323,6 +424,8 @@ class Closer:
                     ds = rest
                     st.trial = False
                 self._advance(st, st.s + ds, q)
+                if st.trial and pairs_on:
+                    st.moved_trial = moved.copy()
             if not active:
                 break
         else:
@@ -333,8 +436,6 @@ class Closer:
         # every driven link was last measured where it stopped (stopped links do not move)
         pairs, env_fingers = engine.pairs_within(self.moving_geoms, tol)
         contacts = sim.read_contacts(static_pairs + pairs, sim.query_close)
-        for h in range(len(moving_flags)):
-            moving_flags[h] = False
         return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
                           env_contact or env_fingers, steps)
 
@@ -401,14 +502,3 @@ class Closer:
                     st.halted.add(f.joint)
                     stops[self.joint_names[f.joint]] = "coupled"
         self._mode(st, q)
-
-    def _flag_moving(self, states) -> None:
-        flags = self.engine.moving
-        for h in range(len(flags)):
-            flags[h] = False
-        for st in states:
-            if st.stopped:
-                continue
-            for i in st.links:
-                for h in st.chain.link_geoms[i]:
-                    flags[h] = True

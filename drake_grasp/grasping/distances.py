@@ -15,11 +15,17 @@ for the step being taken); each query refreshes its key. After two queries for o
 if it moved since its last sphere gaps, every key is raised to the current sphere gap. Hand
 pairs keep ``key − moved[a] − moved[b]``.
 
-**Hand pairs that both move.** Two fingers close in the same loop, each deciding its step
-from distances measured before either moved; so a pair whose other geometry is still moving
-reports half its distance (each side may use half the gap): their steps together cannot
-close it. A pair that overlaps in the open hand (by design, e.g. knuckles at some spread) is
-left out of that closing (:meth:`DistanceEngine.open_hand`).
+**Hand pairs that both move.** The closing loop writes every chain's joints into the plant
+once per iteration, then lets the chains step one after the other; a distance queried for
+chain B after chain A has stepped was measured with A where it was. The engine therefore
+keeps ``moved_at_set`` (each geometry's ``moved`` when the plant was last written): a pair's
+key is its queried distance plus both geometries' ``moved_at_set``, its bound the key minus
+both ``moved`` now — a lower bound of the distance to where A is now. So the chains' steps in
+one iteration are a sequence of safe motions, each against the others at rest. When such a
+bound is small (below 2·tol) it says nothing exact (no touch, no penetration): the engine
+raises ``waiting`` and the chain waits for the next iteration's measurement. A pair that
+overlaps in the open hand (by design, e.g. knuckles at some spread) or whose swept regions
+are disjoint is left out of that closing (:meth:`DistanceEngine.open_hand`).
 
 **The approach** orders every (hand geometry, piece) pair by the gap of their bounding spheres
 along the approach line, in closed form (:meth:`DistanceEngine.approach_bounds`).
@@ -80,7 +86,7 @@ class DistanceEngine:
         fixed_ids: anchored GeometryIds (object pieces first, then environment); n_obj.
         self_pairs: (a, b) geometry-index pairs checked against each other.
         moved: (G,) displacement bounds [m] (the closing motion adds to them).
-        moving: (G,) whether a geometry may still move (for hand pairs).
+        moved_at_set: (G,) ``moved`` when the plant positions were last written.
     """
 
     def __init__(self, scene, *, self_collision: bool = True):
@@ -111,9 +117,10 @@ class DistanceEngine:
         G, P = len(geoms), len(self.fixed_ids)
         self.key = np.full((G, P), -math.inf)
         self.moved = np.zeros(G)
-        self.moving = [False] * G
+        self.moved_at_set = np.zeros(G)
         self._refreshed = np.zeros(G)
         self.sure = 0.0  # set by the closing motion: distances below are always exact
+        self.waiting = False  # set when a small distance is a bound through a partner's step
         # hand pairs
         kin = scene.kinematics
         driven = set()
@@ -143,7 +150,15 @@ class DistanceEngine:
             self.pairs_of[a].append((b, i))
             self.pairs_of[b].append((a, i))
         self.pair_key = np.full(len(pairs), -math.inf)
+        # per geometry: its shape's points (in its frame) and padding, for the slab test
+        inspector = scene.query_object().inspector()
+        from drake_grasp.hands.shapes import shape_points
+
+        self._points_G = [shape_points(inspector.GetShape(g)) for g in geoms]
+        self._slab: dict[int, tuple] = {}  # geometry -> (o_W, a_W, lo, hi) of its link's swept slab
+        self._slab_skip: dict[tuple[int, int], float] = {}  # (h, g) -> moved[g] when found apart
         self._pair_off: set[int] = set()
+        self.never: set[int] = set()  # pairs no closing can bring together (Closer._never_meet)
         self._open_cache: tuple | None = None
         self._query = None
         self._pair = None
@@ -171,6 +186,7 @@ class DistanceEngine:
         if not hs:
             return
         self.moved[hs] = 0.0
+        self.moved_at_set[hs] = 0.0
         self._refreshed[hs] = 0.0
         if not self.few:
             c = self.centres(hs)
@@ -186,20 +202,66 @@ class DistanceEngine:
             self.pair_key[:] = (np.linalg.norm(c_all[a] - c_all[b], axis=1) - self.radius[a] - self.radius[b])
 
     def open_hand(self, preshape_key) -> None:
-        """At the open hand (after :meth:`sphere_gaps`): leaves out the hand pairs that overlap
-        there (cached per preshape: the open hand depends on it only)."""
+        """At the open hand (after :meth:`sphere_gaps`): leaves out of this closing the hand
+        pairs that overlap there and those whose swept regions are disjoint
+        (``HandKinematics.swept``: they cannot meet however the hand closes). Cached per
+        preshape: the open hand depends on it only."""
         if not self.self_pairs:
             return
         if self._open_cache is not None and self._open_cache[0] == preshape_key:
-            self._pair_off = self._open_cache[1]
+            self._pair_off, self._slab = self._open_cache[1], self._open_cache[2]
+            self._slab_skip = {}
             return
-        off = set()
+        scene = self.scene
+        kin, plant, ctx = scene.kinematics, scene.plant, scene.plant_context
+        regions = {}
+        for k, name in enumerate(self.link_names):
+            sw = kin.swept(name)
+            if sw is None:
+                continue
+            P, o, a, R, slab = sw
+            X = plant.EvalBodyPoseInWorld(ctx, P)
+            regions[k] = (X.multiply(o), X.rotation().multiply(a), R, slab)
+        self._slab = {h: (regions[int(self.link_of[h])][0], regions[int(self.link_of[h])][1])
+                      + tuple(regions[int(self.link_of[h])][3])
+                      for h in range(len(self.geoms))
+                      if int(self.link_of[h]) in regions and regions[int(self.link_of[h])][3] is not None}
+        self._slab_skip = {}
+        off = set(self.never)
         pair = self._pair
         for i, (a, b) in enumerate(self.self_pairs):
-            if self.pair_key[i] < 0.0 and pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP:
+            if i in off:
+                continue
+            if not self._may_meet(a, b, regions):
+                off.add(i)
+            elif self.pair_key[i] < 0.0 and pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP:
                 off.add(i)
         self._pair_off = off
-        self._open_cache = (preshape_key, off)
+        self._open_cache = (preshape_key, off, self._slab)
+
+    def _may_meet(self, a: int, b: int, regions: dict) -> bool:
+        """False when the swept regions of geometries a and b (a static geometry's region is
+        its bounding sphere now) are disjoint."""
+        def region(h):
+            r = regions.get(int(self.link_of[h]))
+            return r if r is not None else (self.centre(h), None, float(self.radius[h]), None)
+
+        A, B = region(a), region(b)
+        if float(np.linalg.norm(A[0] - B[0])) > A[2] + B[2]:
+            return False
+        for X, Y in ((A, B), (B, A)):
+            if X[3] is None:
+                continue
+            o, ax = X[0], X[1]
+            c = float(ax @ (Y[0] - o))
+            if Y[3] is not None and abs(abs(float(ax @ Y[1])) - 1.0) < 1e-9:
+                lo, hi = Y[3] if ax @ Y[1] > 0 else (-Y[3][1], -Y[3][0])
+                lo, hi = c + lo, c + hi
+            else:
+                lo, hi = c - Y[2], c + Y[2]
+            if hi < X[3][0] or lo > X[3][1]:
+                return False
+        return True
 
     def distance(self, h: int, need: float) -> float:
         """Signed distance [m] of geometry h to the pieces and its hand partners: exact if below
@@ -207,24 +269,59 @@ class DistanceEngine:
         best = self._piece_distance(h, need)
         partners = self.pairs_of[h]
         if partners:
-            moved, key, off = self.moved, self.pair_key, self._pair_off
+            moved, at_set, key, off = self.moved, self.moved_at_set, self.pair_key, self._pair_off
             m_h = moved[h]
+            slab = self._slab.get(h)
             for g, i in partners:
                 if i in off:
                     continue
-                both = self.moving[g]
-                bound = key[i] - m_h - moved[g]
-                if both:
-                    bound *= 0.5
+                m_g = moved[g]
+                bound = key[i] - m_h - m_g
                 if bound >= best or bound >= need:
                     continue
-                v = self._pair(self.geoms[h], self.geoms[g]).distance
-                key[i] = v + m_h + moved[g]
-                if both:
-                    v *= 0.5
+                if slab is not None and self._apart(h, g, slab, m_g):
+                    continue
+                k = self._pair(self.geoms[h], self.geoms[g]).distance + at_set[h] + at_set[g]
+                key[i] = k
+                v = k - m_h - m_g  # measured where g was when the plant was written
                 if v < best:
                     best = v
+                    if m_g > at_set[g] and v < self.sure:
+                        self.waiting = True  # g stepped since: only a bound, wait for it
         return best
+
+    def moving_g(self, g: int) -> bool:
+        return self.link_names[self.link_of[g]] in self.driven_links
+
+    def _apart(self, h: int, g: int, slab, m_g: float) -> bool:
+        """Whether g, where it is now, lies outside the slab that h's link sweeps by more than
+        half the step tolerance: h's chain then cannot bring h to g however it moves (its
+        joints turn about parallel axes, which keep the coordinate along them); cached while
+        g does not move."""
+        skip = self._slab_skip
+        if skip.get((h, g)) == m_g:
+            return True
+        o, a, lo, hi = slab
+        pts, pad = self._points_G[g]
+        X = self._pose(self.geoms[g])
+        t = (X.multiply(pts.T).T - o) @ a
+        gap = max(float(t.min()) - pad - hi, lo - float(t.max()) - pad)
+        if gap > 0.25 * self.sure:
+            skip[(h, g)] = m_g
+            return True
+        return False
+
+    def partner_moved(self, hs, since: np.ndarray) -> float:
+        """The most any active hand partner of geometries ``hs`` moved since the snapshot
+        ``since`` of ``moved`` [m] (for certificates of steps taken before they moved)."""
+        out, moved, off = 0.0, self.moved, self._pair_off
+        for h in hs:
+            for g, i in self.pairs_of[h]:
+                if i not in off:
+                    delta = moved[g] - since[g]
+                    if delta > out:
+                        out = delta
+        return out
 
     def _piece_distance(self, h: int, need: float) -> float:
         ids = self.fixed_ids

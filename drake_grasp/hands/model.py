@@ -571,6 +571,71 @@ class HandKinematics:
         """Links with collision geometry below joint j."""
         return tuple(link for link in self.link_points if j in self.ancestors[link])
 
+    def swept(self, link: str):
+        """A region containing every position of ``link`` while the hand closes, or None for a
+        link no drive moves: (top driven joint's parent body, o_P (3,) a point on its axis and
+        a_P (3,) its unit axis, both in that body's frame, R [m], slab), the region being the
+        ball of radius R about o ∩ (when ``slab`` = (lo, hi) is not None) the slab
+        lo ≤ a·(p − o) ≤ hi. R is the triangle inequality through the joint origins below the
+        top joint; the slab holds when every joint below it is revolute about a parallel
+        axis (rotations about parallel axes keep the coordinate along them)."""
+        key = ("swept", link)
+        if key in self._levers:
+            return self._levers[key]
+        out = self._make_swept(link)
+        self._levers[key] = out
+        return out
+
+    def driven_joints(self) -> frozenset:
+        out = set()
+        for d in self.hand.drives:
+            out.add(d.joint)
+            out.update(f.joint for f in d.followers)
+        return frozenset(out)
+
+    def _make_swept(self, link: str):
+        if link not in self.link_points:
+            return None
+        driven = self.driven_joints()
+        chain = self.ancestors[link]
+        top = next((i for i, j in enumerate(chain) if j in driven), None)
+        if top is None:
+            return None
+        j = chain[top]
+        below = chain[top + 1:]
+        joint = self._joints[j]
+        parent = joint.parent_body()
+        plant = self.hand.plant
+        self._set(self._q)
+        X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+        o = X_PF.translation()
+        if self.is_prismatic(j):
+            a = X_PF.rotation().multiply(joint.translation_axis())
+        else:
+            a = X_PF.rotation().multiply(joint.revolute_axis())
+        a = a / np.linalg.norm(a)
+        pts_P = self._points_in(link, parent)
+        pad = self.link_points[link][1]
+        # R: |p − o| over every configuration, through the origins of the joints below
+        origins = [(o, j)]
+        for k in below:
+            X = plant.CalcRelativeTransform(self._ctx, parent.body_frame(), self._joints[k].frame_on_parent())
+            origins.append((X.translation(), k))
+        R = 0.0
+        for (p1, k1), (p2, _) in zip(origins, origins[1:]):
+            R += float(np.linalg.norm(p2 - p1)) + self._travel(k1)
+        R += float(np.linalg.norm(pts_P - origins[-1][0], axis=1).max()) + self._travel(origins[-1][1]) + pad
+        slab = None
+        parallel = not self.is_prismatic(j) and all(
+            k in driven and not self.is_prismatic(k) and abs(abs(float(
+                plant.CalcRelativeTransform(self._ctx, parent.body_frame(), self._joints[k].frame_on_parent())
+                .rotation().multiply(self._joints[k].revolute_axis()) @ a)) - 1.0) < 1e-9
+            for k in below)
+        if parallel:
+            t = (pts_P - o) @ a
+            slab = (float(t.min()) - pad, float(t.max()) + pad)
+        return parent, o, a, R, slab
+
     def _reach(self) -> float:
         hand = self.hand
         plant = hand.plant
