@@ -2,13 +2,14 @@
 
 Implements Bounab, Labed & Sidobre, *Stochastic Optimization Based Approach for Multifingered
 Grasps Synthesis*: the central-axis force-closure LP (Algorithm 1) and its quality Q_LP, the
-Barrett-hand grasp simulation (Algorithm 2) and the simulated-annealing planner.
+grasp simulation (Algorithm 2) for any hand described by a URDF and a YAML file (the Barrett
+hand, a parallel gripper, the Shadow hand ship), and the simulated-annealing planner.
 
 The public API is re-exported here; submodules are imported on first use, so
 ``import drake_grasp`` stays cheap and the analysis core never loads the plant.
 
-Data flows one way: mesh -> :func:`load_object` -> :class:`GraspScene` (Barrett hand + object
-in a MultibodyPlant/SceneGraph) -> :class:`GraspSimulator` (contacts) -> :func:`force_closure`
+Data flows one way: mesh -> :func:`load_object` -> :class:`GraspScene` (a described hand +
+object in a MultibodyPlant/SceneGraph) -> :class:`GraspSimulator` (contacts) -> :func:`force_closure`
 / :func:`r_ball` (wrench analysis) -> ``drake_grasp.plan.plan`` (search) -> JSON, plot,
 :class:`GraspViewer`. (The planner is not re-exported: ``drake_grasp.plan`` is its module, the
 ``python -m drake_grasp.plan`` CLI.)
@@ -28,11 +29,13 @@ _EXPORTS = {
     "load_object": "objects",
     "load_environment": "objects",
     "GraspObject": "objects",
-    "BarrettHand": "hand",
-    "HandPosture": "hand",
+    "load_hand_description": "hands",
+    "HandDescription": "hands",
+    "HandModel": "hands.model",
     "GraspScene": "scene",
-    "GraspSimulator": "simulate",
-    "SimulationConfig": "simulate",
+    "GraspSimulator": "grasping",
+    "SimulationConfig": "grasping",
+    "get_quality": "quality",
     "load_result": "results",
     "GraspViewer": "viz",
 }

@@ -371,46 +371,28 @@ def _grasp_record(ranked, result, seed: int) -> dict:
 
 
 def joints_by_name(grasp) -> dict[str, float]:
-    """{joint name: position} [rad or m] of a grasp's closed hand.
-
-    A grasp that carries ``joints`` (the hand-description simulation, docs/hands.md) gives
-    them; a Barrett grasp's posture maps to the URDF's joints (spread on both spread joints).
-    """
-    joints = getattr(grasp, "joints", None)
-    if joints:
-        return {str(k): float(v) for k, v in joints.items()}
-    from drake_grasp.hand import DISTAL_JOINTS, PROXIMAL_JOINTS, SPREAD_JOINTS
-
-    p = grasp.posture
-    out = {j: float(p.spread) for j in SPREAD_JOINTS}
-    out.update({j: float(v) for j, v in zip(PROXIMAL_JOINTS, p.proximal)})
-    out.update({j: float(v) for j, v in zip(DISTAL_JOINTS, p.distal_angles)})
-    return out
+    """{joint name: position} [rad or m] of a grasp's closed hand (``SimulatedGrasp.joints``)."""
+    return {str(k): float(v) for k, v in grasp.joints.items()}
 
 
 def pregrasp_joints(grasp) -> dict[str, float]:
-    """The open hand at the grasp's spread: proximal 0, distal coupled (eq. 23)."""
-    from drake_grasp.hand import HandPosture
-
-    return joints_by_name(_Posed(HandPosture(grasp.posture.spread, np.zeros(3))))
+    """The open hand the grasp closed from (its preshape, closing joints open, couplings)."""
+    return {str(k): float(v) for k, v in grasp.open_joints.items()}
 
 
 def squeeze_joints(grasp, delta: float) -> dict[str, float]:
-    """The closing joints ``delta`` [rad] further toward closed, the distal ones by delta/3
-    (eq. 23's ratio), clipped to the joint limits."""
-    from drake_grasp.hand import (DISTAL_LOWER_LIMIT, DISTAL_RATIO, DISTAL_UPPER_LIMIT,
-                                  PROXIMAL_LIMIT, HandPosture)
-
-    p = grasp.posture
-    proximal = np.clip(np.asarray(p.proximal) + delta, 0.0, PROXIMAL_LIMIT)
-    distal = np.clip(np.asarray(p.distal_angles) + DISTAL_RATIO * delta, DISTAL_LOWER_LIMIT,
-                     DISTAL_UPPER_LIMIT)
-    return joints_by_name(_Posed(HandPosture(p.spread, proximal, distal)))
-
-
-@dataclass(frozen=True)
-class _Posed:
-    posture: object
+    """Every closing joint ``delta`` further toward closed, each coupled joint by its ratio
+    times that, clipped to the joint limits (the hand's description, docs/hands.md)."""
+    desc = grasp.hand
+    q = joints_by_name(grasp)
+    for c in desc.closing:
+        lo, hi = desc.joint_limits[c.joint]
+        q[c.joint] = float(np.clip(q[c.joint] + c.direction * delta, lo, hi))
+    for cp in desc.couplings:
+        lo, hi = desc.joint_limits[cp.joint]
+        lead = desc.closing_spec(cp.follows)
+        q[cp.joint] = float(np.clip(q[cp.joint] + cp.ratio * lead.direction * delta, lo, hi))
+    return q
 
 
 # ------------------------------------------------------------------ merging an object's seeds

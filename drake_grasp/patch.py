@@ -41,7 +41,7 @@ the simulation does for its witness points. Overlapping pieces can give overlapp
 one link; they are merged and capped per link.
 
 **Accuracy caveat.** The feature at C is classified from the witness point; FCL's GJK can be
-off by millimetres on some Box–Convex pairs (see :mod:`drake_grasp.simulate`), in which case no
+off by millimetres on some Box–Convex pairs (see :mod:`drake_grasp.grasping.close`), in which case no
 face passes near C and the contact stays a point (the simulation's behaviour).
 """
 
@@ -202,14 +202,22 @@ class ContactPatcher:
         config: the parameters (validated here).
         project: optional p_OC -> (p, n) or (None, None): moves a patch vertex onto the true
             mesh of a non-convex object (None: vertices stay on the piece).
+        engine: the simulator's :class:`~drake_grasp.grasping.distances.DistanceEngine`
+            (default: one of this scene's), which finds each link's pairs in range.
     """
 
-    def __init__(self, scene, config: PatchConfig | None = None, *, project: Projector | None = None):
+    def __init__(self, scene, config: PatchConfig | None = None, *, project: Projector | None = None,
+                 engine=None):
         config = PatchConfig() if config is None else config
         if not isinstance(config, PatchConfig):
             raise InputError(f"config must be a PatchConfig, got {type(config).__name__}")
         config.validate()
         self.scene, self.config, self.project = scene, config, project
+        if engine is None:
+            from drake_grasp.grasping.distances import DistanceEngine
+
+            engine = DistanceEngine(scene, self_collision=False)
+        self.engine = engine
         self._inspector = scene.scene_graph.model_inspector()
         self._pieces = scene.obj.pieces
         self._faces: dict[int, tuple] = {}
@@ -398,21 +406,18 @@ class ContactPatcher:
         """(geometry id, piece, distance, p_OC, n_OC) of the link's pairs within contact_tolerance."""
         query = self.scene.query_object() if query_object is None else query_object
         tol = self.config.contact_tolerance
+        scene, engine = self.scene, self.engine
+        engine.use(query)
+        hs = [engine.hand_index[g] for g in scene.link_geometry_ids[link]]
+        pairs, _ = engine.all_pairs_within(tol, hs)
         out = []
-        for g in self.scene.link_geometry_ids[link]:
-            c = query.GetPoseInWorld(g).translation()
-            scene = self.scene
-            gaps = (np.linalg.norm(scene.piece_centres - c, axis=1) - scene.piece_radii
-                    - scene.geometry_radius[g])
-            for k in np.flatnonzero(gaps <= tol):
-                pair = query.ComputeSignedDistancePairClosestPoints(scene.object_geometry_ids[k], g)
-                if pair.distance > tol:
-                    continue
-                _, _, p, n = object_side(pair, scene.piece_of)
-                p, n = np.asarray(p, dtype=float), np.asarray(n, dtype=float)
-                if not np.all(np.isfinite(n)):  # touching exactly: the nearest face's normal
-                    n = scene.touching_normal(int(k), p)
-                out.append((g, int(k), float(pair.distance), p, n))
+        for pair in pairs:
+            piece, g, p, n = object_side(pair, scene.piece_of)
+            p, n = np.asarray(p, dtype=float), np.asarray(n, dtype=float)
+            if not np.all(np.isfinite(n)):  # touching exactly: the nearest face's normal
+                n = scene.touching_normal(int(piece), p)
+            out.append((g, int(piece), float(pair.distance), p, n))
+        out.sort(key=lambda t: (engine.hand_index[t[0]], t[1]))
         return out
 
     def expand(self, contacts: Sequence, *, query_object=None) -> tuple:
@@ -548,9 +553,9 @@ def expand_contacts(scene, contacts: Sequence, *, query_object=None, config: Pat
 
     Args:
         scene: the scene; ``query_object`` (default ``scene.query_object()``) must reflect the
-            grasp configuration (e.g. ``scene.set_configuration(grasp.X_OH, grasp.posture)``).
+            grasp configuration (e.g. ``scene.set_configuration(grasp.X_OH, grasp.joints)``).
         contacts: Contact-like frozen dataclasses with ``p_OC``, ``n_OC``, ``link`` and
-            ``distance`` (``drake_grasp.simulate.Contact``); new ones are made with
+            ``distance`` (``drake_grasp.grasping.Contact``); new ones are made with
             ``dataclasses.replace``.
         query_object: a QueryObject at the grasp configuration.
         config: a :class:`PatchConfig` (default values if None).

@@ -1,14 +1,22 @@
-"""Plan a force-closure grasp of an object with the Barrett hand (Bounab et al., §5-6).
+"""Plan a force-closure grasp of an object with a multifingered hand (Bounab et al., §5-6).
 
-Simulated annealing (Table 2) over the hand's starting posture x_sp (eq. 17-21); each
-posture is simulated by Algorithm 2 (approach, close, back off by d_back, re-close) and the
-grasps it produces are scored by the force-closure LP's Q_LP (lower is better; not FC = +inf),
-or by r_ball with ``--objective r_ball``. The best grasp's r_ball is computed at the end.
+Simulated annealing (Table 2) over the hand's starting posture x_sp (eq. 17-21; for the
+Barrett hand [θ1 θ2 θ3 θ4 q1 q2 ρs], for another hand its preshape values in place of θ3);
+each posture is simulated by Algorithm 2 (approach, close, back off by d_back, re-close) and
+the grasps it produces are scored by the force-closure LP's Q_LP (lower is better; not FC =
++inf), or by r_ball with ``--objective r_ball`` (:mod:`drake_grasp.quality`). The best
+grasp's r_ball is computed at the end.
 
 Examples:
   python -m drake_grasp.plan --object plane.obj --iterations 20 --seed 1 --out out/plane
   python -m drake_grasp.plan --object horse --environment table --seed 3 --json
   python -m drake_grasp.plan --object my_part.stl --scale 0.001 --mu 0.5 --out out/part
+  python -m drake_grasp.plan --hand gripper --object mug --seed 0
+  python -m drake_grasp.plan --hand my_hand.yaml --object cube   # your own hand (docs/hands.md)
+  python -m drake_grasp.plan --list-hands
+
+``--hand`` is a shipped hand (``barrett``, the default; ``gripper``; ``shadow``: ``--list-hands``)
+or the path of a hand description YAML (a URDF plus one YAML file, ``docs/hands.md``).
 
 ``--object`` is a shipped name (``plane``, ``plane.obj``, ``mug``, ...) or any mesh file
 (OBJ/STL/PLY/OFF/GLB) in metres, or in other units with ``--scale`` (0.001 for mm).
@@ -42,6 +50,8 @@ result on stdout. Files are written atomically: never half-written. result.json 
 
   format          "drake_grasp.plan/1"
   object          {"name", "source" (path or null), "scale", "radius" [m]}
+  hand            {"name", "description" (the shipped name or the YAML path given),
+                   "palm_frame" (the URDF frame that X_FH / X_OH place)}
   environment     [{"name", "source"}, ...]
   frame           "mesh file coordinates [m] (after --scale)": all points and poses below
   center_of_mass  [x, y, z] of the object in that frame (p_FO; p_F = p_O + p_FO)
@@ -50,9 +60,10 @@ result on stdout. Files are written atomically: never half-written. result.json 
   seed            the seed used (random if --seed was not given)
   best            null if no FC grasp was found, else {"X_FH": 4x4 palm pose in the file's
                   frame, "X_OH": the same in the object's centre-of-mass frame O, "x_sp": the
-                  starting posture [θ1 θ2 θ3 θ4 q1 q2 ρs], "spread" [rad], "proximal" [3 rad],
-                  "distal" [3 rad], "contacts": [{"point": [x,y,z], "normal": [x,y,z] inward
-                  unit, "link": name}], "q_lp", "r_ball", "force_closure"}
+                  starting posture [θ1 θ2 s_1..s_k θ4 q1 q2 ρs], "joints": {joint: position
+                  [rad or m]} for every movable hand joint, "preshape": {name: value},
+                  "contacts": [{"point": [x,y,z], "normal": [x,y,z] inward unit, "link":
+                  name}], "q_lp", "r_ball", "force_closure"}
   q_lp, r_ball    of the best grasp (null when none is FC)
   time_s          wall time of the search [s] (setup_time_s: loading and building the scene)
   tested_grasps   grasps evaluated by the FC test; fc_grasps: those in force closure
@@ -94,7 +105,8 @@ import numpy as np
 from drake_grasp.anneal import AnnealingParams, IterationRecord, anneal
 from drake_grasp.contacts import MAX_EDGES, MAX_MU, check_edges, check_mu
 from drake_grasp.errors import DrakeGraspError, InputError
-from drake_grasp.posture import PERIODIC, posture_bounds
+from drake_grasp.posture import periodic, posture_bounds
+from drake_grasp.quality import OBJECTIVES, WrenchSetting, get_quality, r_ball_of
 from drake_grasp.results import (FRAME, QUALITY_PNG, RESULT_JSON, check_output_dir,
                                  finite_or_none, grasp_to_json, json_text, plot_quality,
                                  write_atomically)
@@ -103,8 +115,7 @@ from drake_grasp.selection import DiverseCollector, Distinctness
 log = logging.getLogger("drake_grasp")
 
 FORMAT = "drake_grasp.plan/1"
-OBJECTIVES = ("q_lp", "r_ball")
-CONTACT_MODELS = ("point", "patch")  # drake_grasp.simulate.CONTACT_MODELS (no Drake import here)
+CONTACT_MODELS = ("point", "patch")  # drake_grasp.grasping.CONTACT_MODELS (no Drake import here)
 SCENE_HTML = "scene.html"
 
 #: ``on_step(iteration, grasp, best)``: after each simulated starting posture, with the
@@ -119,13 +130,14 @@ class PlanConfig:
 
     Attributes:
         object: shipped object name or mesh path.
+        hand: shipped hand name or hand description YAML path; None: ``"barrett"``.
         scale: factor from the file's units to metres.
         environment: environment names or mesh paths (in the object file's coordinates).
         mu: friction coefficient; None: ``SimulationConfig.mu`` (the paper's 1.0).
         edges: friction-cone edges m; None: ``SimulationConfig.edges`` (8).
         iterations: SA iterations; None: ``AnnealingParams.iterations`` (Table 2: 70).
         seed: random seed; None draws one (recorded in the result).
-        objective: "q_lp" or "r_ball"; None: ``SimulationConfig.objective`` ("q_lp").
+        objective: a quality name (:data:`drake_grasp.quality.OBJECTIVES`); None: "q_lp".
         contact_model: "point" or "patch"; None: ``SimulationConfig.contact_model`` ("point").
         out: output directory, or None.
         meshcat: show the search live in Meshcat (with ``out``, scene.html is written either way).
@@ -142,6 +154,7 @@ class PlanConfig:
     """
 
     object: str
+    hand: str | None = None
     scale: float = 1.0
     environment: tuple[str, ...] = ()
     mu: float | None = None
@@ -166,6 +179,9 @@ class PlanConfig:
         if not isinstance(self.object, (str, os.PathLike)) or not str(self.object).strip():
             raise InputError(f"--object must name a shipped object or a mesh file, "
                              f"got {self.object!r}")
+        if self.hand is not None and (not isinstance(self.hand, (str, os.PathLike))
+                                      or not str(self.hand).strip()):
+            raise InputError(f"--hand must name a shipped hand or a hand YAML file, got {self.hand!r}")
         _check_number("scale (--scale)", self.scale, low=0.0,
                       hint="the factor from the file's units to metres, e.g. 0.001 for mm")
         if isinstance(self.environment, (str, os.PathLike)):
@@ -198,6 +214,7 @@ class PlanConfig:
             if self.validate_mu is not None:
                 _check_number("validate_mu (--validate-mu)", self.validate_mu, low=0.0,
                               hint="the physics check's friction coefficient, e.g. 0.5")
+        self.hand_description()  # a bad hand description is an InputError before any work
         if self.out is not None:
             check_output_dir(self.out)
         if self.meshcat_host is not None:
@@ -210,6 +227,17 @@ class PlanConfig:
         if self.meshcat:
             _viz()
 
+    def hand_description(self):
+        """The validated HandDescription of ``hand`` (docs/hands.md)."""
+        from drake_grasp.hands import DEFAULT_HAND, load_hand_description
+
+        return load_hand_description(self.hand if self.hand is not None else DEFAULT_HAND)
+
+    @property
+    def quality(self):
+        """The objective as a :class:`~drake_grasp.quality.Quality`."""
+        return get_quality(self.objective or "q_lp")
+
     def annealing_params(self) -> AnnealingParams:
         """The SA parameters with ``iterations`` applied."""
         if self.iterations is None:
@@ -217,9 +245,8 @@ class PlanConfig:
         return dataclasses.replace(self.annealing, iterations=int(self.iterations))
 
     def simulation_config(self, config_type):
-        """A ``SimulationConfig`` (passed in: simulate imports Drake) with the set fields."""
-        given = {"mu": self.mu, "edges": self.edges, "objective": self.objective,
-                 "contact_model": self.contact_model}
+        """A ``SimulationConfig`` (passed in: the simulation imports Drake) with the set fields."""
+        given = {"mu": self.mu, "edges": self.edges, "contact_model": self.contact_model}
         return config_type(**{k: v for k, v in given.items() if v is not None})
 
 
@@ -232,7 +259,7 @@ class PlanResult:
         object: the GraspObject (frame O at its centre of mass); environment likewise.
         scene: the GraspScene, to re-evaluate or draw the grasp.
         simulation: the SimulationConfig used; annealing: the AnnealingParams used.
-        best: the best SimulatedGrasp (None if no grasp was FC); best_x_sp its (7,) x_sp.
+        best: the best SimulatedGrasp (None if no grasp was FC); best_x_sp its (6 + k,) x_sp.
         q_lp, r_ball: its qualities (None when no FC grasp).
         time_s: search wall time [s]; setup_time_s: loading and building [s].
         tested_grasps, fc_grasps: grasps FC-tested / found FC over all postures.
@@ -269,20 +296,18 @@ class PlanResult:
 
     @property
     def objective(self) -> str:
-        return self.simulation.objective
+        return self.config.quality.name
 
     def quality(self, cost: float) -> float | None:
         """An SA cost as the objective's value (Q_LP, or r_ball), None if not FC."""
-        value = finite_or_none(cost)
-        if value is None:
-            return None
-        return -value if self.objective == "r_ball" else value
+        return finite_or_none(self.config.quality.from_cost(cost))
 
     def to_json(self) -> dict:
         """The result as a JSON-ready dict (layout in the module docstring)."""
         obj = self.object
         p_FO = np.asarray(obj.p_FO, dtype=float)
         params = dataclasses.asdict(self.simulation)
+        params["objective"] = self.objective
         params["iterations"] = self.annealing.iterations
         params["annealing"] = self.annealing.to_dict()
         best = None
@@ -293,6 +318,7 @@ class PlanResult:
             "format": FORMAT,
             "object": {"name": obj.name, "source": _source(obj), "scale": float(obj.scale),
                        "radius": float(obj.radius)},
+            "hand": _hand_json(self.scene.hand.desc),
             "environment": [{"name": e.name, "source": _source(e)} for e in self.environment],
             "frame": FRAME,
             "center_of_mass": p_FO.tolist(),
@@ -350,8 +376,7 @@ class PlanResult:
         """Writes result.json, quality.png (and scene.html with a viewer) atomically."""
         out_dir = self.config.out if out_dir is None else out_dir
         payload = self.to_json()
-        label = ("Q_LP (lower is better)" if self.objective == "q_lp"
-                 else "r_ball (higher is better)")
+        label = self.config.quality.label
         title = f"{self.object.name}: best quality vs iteration (seed {self.config.seed})"
         files = {
             RESULT_JSON: lambda p: p.write_text(json_text(payload), encoding="utf-8"),
@@ -372,9 +397,10 @@ OnGrasp = Callable[[object, float, np.ndarray], None]
 class _Search:
     """The SA cost: simulates a posture, counts grasps, keeps the best, shows every FC grasp."""
 
-    def __init__(self, simulator, objective: str, per_iteration: int, on_step: OnStep | None,
+    def __init__(self, simulator, quality, per_iteration: int, on_step: OnStep | None,
                  on_grasp: OnGrasp | None = None):
-        self.simulator, self.objective = simulator, objective
+        self.simulator, self.quality = simulator, quality
+        self.setting = WrenchSetting(simulator.config.mu, simulator.config.edges, simulator.radius)
         self.per_iteration, self.on_step, self.on_grasp = per_iteration, on_step, on_grasp
         self.tested = self.fc = self.evaluations = 0
         self.best, self.best_x, self.best_cost = None, None, math.inf
@@ -382,9 +408,7 @@ class _Search:
     def grasp_cost(self, grasp) -> float:
         if grasp is None or not grasp.force_closure:
             return math.inf
-        if self.objective == "q_lp":
-            return float(grasp.q_lp)
-        return -float(grasp.r_ball) if grasp.r_ball is not None else math.inf
+        return self.quality.cost(self.quality.value(grasp, self.setting))
 
     def __call__(self, x_sp: np.ndarray) -> float:
         outcome = self.simulator.run(x_sp)
@@ -397,18 +421,17 @@ class _Search:
                 cost = self.grasp_cost(grasp)
                 if math.isfinite(cost):
                     self.on_grasp(grasp, cost, x_sp)
-        cost = self.grasp_cost(outcome.best)
+        best, cost = self.quality.best(outcome.grasps, self.setting)
         if cost < self.best_cost:
-            self.best, self.best_x, self.best_cost = outcome.best, x_sp.copy(), cost
+            self.best, self.best_x, self.best_cost = best, x_sp.copy(), cost
         if self.on_step is not None:
-            self.on_step(iteration, outcome.best, self.best)
+            shown = best if best is not None else (outcome.grasps[0] if outcome.grasps else None)
+            self.on_step(iteration, shown, self.best)
         return cost
 
 
 #: PlanConfig fields that define the scene a Planner builds; the others are per plan.
-SCENE_FIELDS = tuple(f for f in ("object", "scale", "environment", "hand", "mu", "edges",
-                                 "objective", "contact_model")
-                     if f in {g.name for g in dataclasses.fields(PlanConfig)})
+SCENE_FIELDS = ("object", "hand", "scale", "environment", "mu", "edges", "contact_model")
 
 
 class Planner:
@@ -439,11 +462,12 @@ class Planner:
         self.config = config
         self.object = load_object(config.object, scale=config.scale)  # mesh errors first
         self.environment = tuple(load_environment(e, self.object) for e in config.environment)
+        from drake_grasp.grasping import GraspSimulator, SimulationConfig
         from drake_grasp.scene import GraspScene
-        from drake_grasp.simulate import GraspSimulator, SimulationConfig
 
         self.simulation = config.simulation_config(SimulationConfig)
-        self.scene = GraspScene(self.object, environment=self.environment)
+        self.scene = GraspScene(self.object, environment=self.environment,
+                                hand=config.hand_description())
         self.simulator = GraspSimulator(self.scene, self.simulation)
         self.setup_time_s = time.perf_counter() - start
 
@@ -500,10 +524,11 @@ class Planner:
         steps = [s for s in (on_step, recorder) if s is not None]
         collector = _collector(config)
         grasp_hooks = [h for h in (on_grasp, collector) if h is not None]
-        search = _Search(self.simulator, sim_config.objective, params.evaluations_per_iteration,
+        search = _Search(self.simulator, config.quality, params.evaluations_per_iteration,
                          (lambda *a: [s(*a) for s in steps]) if steps else None,
                          (lambda *a: [h(*a) for h in grasp_hooks]) if grasp_hooks else None)
-        lower, upper = posture_bounds(obj.radius)
+        hand = scene.hand
+        lower, upper = posture_bounds(obj.radius, hand.preshape_lower, hand.preshape_upper)
         log.info("planning on %r (r = %.4f m), seed %d, %d iterations", obj.name, obj.radius,
                  seed, params.iterations)
 
@@ -511,13 +536,14 @@ class Planner:
 
         def advance(record: IterationRecord) -> None:
             bar.update(1)
-            bar.set_postfix_str(f"best {_fmt(search.best_cost, sim_config.objective)}, "
+            bar.set_postfix_str(f"best {_fmt(search.best_cost, config.quality)}, "
                                 f"FC {search.fc}/{search.tested}", refresh=False)
 
         start = time.perf_counter()
         try:
             result = anneal(search, lower, upper, np.random.default_rng(seed), params,
-                            periodic=PERIODIC, callback=advance, should_stop=should_stop)
+                            periodic=periodic(len(hand.preshape_lower)), callback=advance,
+                            should_stop=should_stop)
         finally:
             bar.close()
         elapsed = time.perf_counter() - start
@@ -582,7 +608,7 @@ class RankedGrasp:
     """One of the K distinct best grasps (``PlanResult.top``).
 
     Attributes:
-        grasp: the SimulatedGrasp; x_sp: the (7,) starting posture that produced it.
+        grasp: the SimulatedGrasp; x_sp: the (6 + k,) starting posture that produced it.
         cost: its SA cost (Q_LP, or -r_ball); q_lp, r_ball: its qualities.
     """
 
@@ -723,17 +749,12 @@ def _draw_seed() -> int:
 
 
 def _r_ball(grasp, obj, sim_config) -> float:
-    """The grasp's r_ball: the simulator's if it computed one, else from its contacts."""
-    if grasp.r_ball is not None:
-        return float(grasp.r_ball)
-    from drake_grasp.contacts import primitive_wrenches
-    from drake_grasp.metrics import r_ball
+    """The grasp's r_ball (computed once, then cached on the grasp)."""
+    return r_ball_of(grasp, WrenchSetting(sim_config.mu, sim_config.edges, float(obj.radius)))
 
-    points = np.array([c.p_OC for c in grasp.contacts], dtype=float)
-    normals = np.array([c.n_OC for c in grasp.contacts], dtype=float)
-    wrenches = primitive_wrenches(points, normals, sim_config.mu, sim_config.edges,
-                                  center=np.zeros(3), radius=float(obj.radius))
-    return float(r_ball(wrenches))
+
+def _hand_json(desc) -> dict:
+    return {"name": desc.name, "description": str(desc.source), "palm_frame": desc.palm.frame}
 
 
 # ------------------------------------------------------------------------------ the CLI
@@ -765,8 +786,12 @@ def build_parser() -> argparse.ArgumentParser:
     """The CLI; its --help is this module's docstring."""
     p = _Parser(prog="python -m drake_grasp.plan", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--object", required=True, metavar="NAME_OR_PATH",
-                   help="shipped object name (plane, plane.obj, mug, ...) or mesh file")
+    p.add_argument("--object", metavar="NAME_OR_PATH",
+                   help="shipped object name (plane, plane.obj, mug, ...) or mesh file (required)")
+    p.add_argument("--hand", metavar="NAME_OR_YAML",
+                   help="shipped hand (barrett, the default; gripper; shadow) or a hand "
+                        "description YAML (docs/hands.md)")
+    p.add_argument("--list-hands", action="store_true", help="print the shipped hands, one per line")
     p.add_argument("--scale", type=_finite_float, default=PlanConfig.scale, metavar="S",
                    help="file units to metres (default %(default)s; 0.001 for mm)")
     p.add_argument("--environment", nargs="+", action="extend", default=[],
@@ -809,7 +834,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> PlanConfig:
-    return PlanConfig(object=args.object, scale=args.scale,
+    return PlanConfig(object=args.object, hand=args.hand, scale=args.scale,
                       environment=tuple(args.environment), mu=args.mu, edges=args.edges,
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
                       contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
@@ -825,6 +850,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2), already printed
         return int(exc.code or 0)
+    if args.list_hands:
+        from drake_grasp.hands import shipped_hands
+
+        print("\n".join(shipped_hands()))
+        return 0
+    if args.object is None:
+        print(f"{parser.prog}: error: the following arguments are required: --object",
+              file=sys.stderr)
+        return 2
     config = config_from_args(args)
     handler, level, propagate = _StderrHandler(), log.level, log.propagate
     log.addHandler(handler)
@@ -898,10 +932,10 @@ def _progress_bar(total: int, name: str, *, enabled: bool):
                 disable=not enabled, dynamic_ncols=True)
 
 
-def _fmt(cost: float, objective: str) -> str:
+def _fmt(cost: float, quality) -> str:
     if not math.isfinite(cost):
         return "none FC"
-    return f"Q_LP {cost:.3f}" if objective == "q_lp" else f"r_ball {-cost:.3f}"
+    return f"{quality.name} {quality.from_cost(cost):.3f}"
 
 
 def _source(obj) -> str | None:

@@ -1,7 +1,7 @@
 """A planner's result: JSON conversion, the quality plot, atomic output files, reading back.
 
 The key layout of ``result.json`` is documented in :mod:`drake_grasp.plan`. Writing is free of
-Drake; a grasp is anything with the fields of ``drake_grasp.simulate.SimulatedGrasp``.
+Drake; a grasp is anything with the fields of ``drake_grasp.grasping.SimulatedGrasp``.
 :func:`load_result` reads a result back and re-evaluates its best grasp (that needs Drake).
 """
 
@@ -44,27 +44,28 @@ def grasp_to_json(grasp, p_FO, x_sp=None) -> dict:
     """A grasp as JSON, in the mesh file's coordinates F (p_F = p_O + p_FO).
 
     Args:
-        grasp: a SimulatedGrasp (X_OH, posture, contacts, q_lp, force_closure, r_ball); the
-            distal angles written are ``posture.distal_angles`` (explicit or coupled).
+        grasp: a SimulatedGrasp (X_OH, joints {name: position}, preshape, contacts, q_lp,
+            force_closure, r_ball).
         p_FO: (3,) centre of mass in file coordinates [m].
-        x_sp: (7,) starting posture that produced the grasp, or None.
+        x_sp: (6 + k,) starting posture that produced the grasp, or None.
 
     Returns:
-        {"X_FH", "X_OH", "x_sp", "spread", "proximal", "distal", "contacts", "q_lp",
-        "r_ball", "force_closure"}; ``contacts`` is a list of {"point", "normal", "link"} with
-        points in F and inward unit normals (frame-independent: F and O differ by a
-        translation).
+        {"X_FH", "X_OH", "x_sp", "joints", "preshape", "contacts", "q_lp", "r_ball",
+        "force_closure"}; ``joints`` is {joint name: position} [rad or m] for every movable
+        hand joint, ``preshape`` {name: value}; ``contacts`` is a list of {"point", "normal",
+        "link"} with points in F and inward unit normals (frame-independent: F and O differ by
+        a translation).
     """
     p_FO = np.asarray(p_FO, dtype=float)
     X_OH = np.asarray(grasp.X_OH, dtype=float)
-    posture = grasp.posture
+    names = tuple(getattr(grasp, "preshape_names", ()))
+    values = np.asarray(getattr(grasp, "preshape", ()), dtype=float).reshape(-1)
     return {
         "X_FH": (translate(p_FO) @ X_OH).tolist(),
         "X_OH": X_OH.tolist(),
         "x_sp": None if x_sp is None else np.asarray(x_sp, dtype=float).tolist(),
-        "spread": float(posture.spread),
-        "proximal": np.asarray(posture.proximal, dtype=float).tolist(),
-        "distal": np.asarray(posture.distal_angles, dtype=float).tolist(),
+        "joints": {str(k): float(v) for k, v in grasp.joints.items()},
+        "preshape": {str(n): float(v) for n, v in zip(names, values)},
         "contacts": [{"point": (np.asarray(c.p_OC, dtype=float) + p_FO).tolist(),
                       "normal": np.asarray(c.n_OC, dtype=float).tolist(),
                       "link": str(c.link)} for c in grasp.contacts],
@@ -185,41 +186,59 @@ class LoadedResult:
         object: the GraspObject reloaded from ``object.source`` at ``object.scale``.
         environment: the environment GraspObjects, in the object's frame O.
         simulation: the SimulationConfig of the run.
+        hand: the HandDescription the result was planned with.
         X_OH: (4, 4) the best grasp's palm pose in the object's centre-of-mass frame O, or None.
-        posture: the best grasp's HandPosture, or None when no grasp was FC.
+        joints: the best grasp's {joint name: position}, or None when no grasp was FC.
     """
 
     data: dict
     object: object
     environment: tuple
     simulation: object
+    hand: object
     X_OH: np.ndarray | None
-    posture: object | None
+    joints: dict | None
 
-    def reevaluate(self):
-        """Simulates the recorded best grasp again (no motion): a SimulatedGrasp."""
+    def scene(self):
+        """A GraspScene of the result's object, environment and hand."""
         from drake_grasp.scene import GraspScene
-        from drake_grasp.simulate import GraspSimulator
 
-        if self.posture is None:
+        return GraspScene(self.object, environment=self.environment, hand=self.hand)
+
+    def reevaluate(self, scene=None):
+        """Simulates the recorded best grasp again (no motion): a SimulatedGrasp."""
+        from drake_grasp.grasping import GraspSimulator
+
+        if self.joints is None:
             raise InputError("this result has no best grasp to re-evaluate (no FC grasp found)")
-        scene = GraspScene(self.object, environment=self.environment)
-        return GraspSimulator(scene, self.simulation).evaluate_posture(self.X_OH, self.posture)
+        scene = self.scene() if scene is None else scene
+        return GraspSimulator(scene, self.simulation).evaluate_posture(self.X_OH, self.joints)
+
+
+def _legacy_barrett_joints(best: dict) -> dict:
+    """{joint: position} of a result written before hands were described (Barrett angles)."""
+    spread = float(best["spread"])
+    joints = {"finger1_spread_joint": spread, "finger2_spread_joint": spread}
+    for i in range(3):
+        joints[f"finger{i + 1}_proximal_joint"] = float(best["proximal"][i])
+        joints[f"finger{i + 1}_distal_joint"] = float(best["distal"][i])
+    return joints
 
 
 def load_result(path) -> LoadedResult:
-    """Reads a planner result.json and reloads its object, environment and best grasp.
+    """Reads a planner result.json and reloads its object, environment, hand and best grasp.
 
     Args:
         path: the result.json written by ``python -m drake_grasp.plan --out DIR``.
 
     Raises:
         InputError: the file is missing, not JSON, or not a drake_grasp.plan result; or its
-            mesh cannot be found (a result of an in-memory mesh has no ``source``).
+            mesh or hand description cannot be found (a result of an in-memory mesh has no
+            ``source``).
     """
-    from drake_grasp.hand import HandPosture
+    from drake_grasp.grasping import SimulationConfig
+    from drake_grasp.hands import DEFAULT_HAND, load_hand_description
     from drake_grasp.objects import load_environment, load_object
-    from drake_grasp.simulate import SimulationConfig
 
     path = pathlib.Path(path)
     try:
@@ -235,13 +254,15 @@ def load_result(path) -> LoadedResult:
     if source is None:
         raise InputError(f"'{path}' was planned on an in-memory mesh (object.source is null); "
                          "load the mesh yourself and use GraspSimulator.evaluate_posture")
+    hand_info = data.get("hand") or {}
+    hand = load_hand_description(hand_info.get("description") or hand_info.get("name") or DEFAULT_HAND)
     obj = load_object(source, scale=data["object"]["scale"])
     environment = tuple(load_environment(e["source"], obj) for e in data.get("environment", []))
     fields = {f.name for f in dataclasses.fields(SimulationConfig)}
     simulation = SimulationConfig(**{k: v for k, v in data["params"].items() if k in fields})
     best = data.get("best")
-    X_OH = posture = None
+    X_OH = joints = None
     if best is not None:
         X_OH = pose_in_object_frame(best, data["center_of_mass"])
-        posture = HandPosture(best["spread"], best["proximal"], best["distal"])
-    return LoadedResult(data, obj, environment, simulation, X_OH, posture)
+        joints = best.get("joints") or _legacy_barrett_joints(best)
+    return LoadedResult(data, obj, environment, simulation, hand, X_OH, joints)

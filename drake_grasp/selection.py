@@ -70,15 +70,10 @@ class Distinctness:
 def joint_vector(grasp) -> np.ndarray:
     """The hand's joint positions of a grasp as a flat vector [rad or m].
 
-    A grasp with a ``joints`` mapping (joint name -> position) gives its values in name order;
-    a Barrett grasp (``posture``) gives [spread, proximal (3), distal (3)].
+    The grasp's ``joints`` mapping (joint name -> position) gives its values in name order.
     """
-    joints = getattr(grasp, "joints", None)
-    if joints:
-        return np.array([float(joints[k]) for k in sorted(joints)], dtype=float)
-    posture = grasp.posture
-    return np.concatenate([[float(posture.spread)], np.asarray(posture.proximal, dtype=float),
-                           np.asarray(posture.distal_angles, dtype=float)])
+    joints = grasp.joints
+    return np.array([float(joints[k]) for k in sorted(joints)], dtype=float)
 
 
 def pose_distances(X_a: np.ndarray, X_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

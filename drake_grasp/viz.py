@@ -48,7 +48,8 @@ NORMAL_RGBA = Rgba(0.1, 0.2, 0.9, 1.0)
 CONE_RGBA = Rgba(1.0, 0.55, 0.0, 0.45)
 AXIS_RGBA = Rgba(0.0, 0.6, 0.2, 1.0)
 TRIED_RGBA = Rgba(0.3, 0.6, 1.0, 0.3)
-HAND_REACH = 0.05  # [m] about the Barrett hand's half-span, for framing the camera
+#: The camera frames a grasp with this fraction of the hand's reach beyond the palm.
+FRAMING = 0.25
 
 
 LOCALHOST = "127.0.0.1"
@@ -268,11 +269,12 @@ class GraspViewer:
             self.meshcat.SetProperty("/Grid", "visible", False)
             self.meshcat.SetProperty("/Axes", "visible", False)
 
-    def look_at_grasp(self, X_OH, target=(0.0, 0.0, 0.0)) -> None:
+    def look_at_grasp(self, X_OH, target=(0.0, 0.0, 0.0), *, reach: float = 0.2) -> None:
         """Aims the camera at a grasp from the side, a little above and ahead of the palm.
 
         The view direction is horizontal, 35° from the perpendicular to the approach axis z_H
-        toward the fingertips, raised by 25°; the distance fits the object and the palm.
+        toward the fingertips, raised by 25°; the distance fits the object and the palm, plus
+        ``FRAMING`` of the hand's ``reach`` [m] (``scene.kinematics.reach``).
         """
         X = X_OH.GetAsMatrix4() if isinstance(X_OH, RigidTransform) else np.asarray(X_OH, float)
         z_H, up = X[:3, 2], np.array([0.0, 0.0, 1.0])
@@ -283,7 +285,7 @@ class GraspViewer:
         d = np.cos(np.radians(35)) * side + np.sin(np.radians(35)) * ahead
         d = np.cos(np.radians(25)) * d / np.linalg.norm(d) + np.sin(np.radians(25)) * up
         target = 0.5 * (np.asarray(target, float) + 0.5 * X[:3, 3])
-        reach = max(self.scale, np.linalg.norm(X[:3, 3] - target)) + HAND_REACH
+        reach = max(self.scale, np.linalg.norm(X[:3, 3] - target)) + FRAMING * reach
         self.look_at(target, 2.4 * reach, direction=d)
 
     def show_environment(self, environment, *, rgba: Rgba = ENVIRONMENT_RGBA) -> None:
@@ -413,19 +415,19 @@ class GraspViewer:
         self._hands[name] = frames
         return frames
 
-    def show_hand(self, scene, X_OH, posture, *, name: str = "hand",
+    def show_hand(self, scene, X_OH, joints, *, name: str = "hand",
                   rgba: Rgba | None = None) -> None:
-        """Draws the hand's real geometry (from the plant) at palm pose X_OH and a posture.
+        """Draws the hand's real geometry (from the plant) at palm pose X_OH and joints.
 
         Args:
-            scene: a GraspScene; its configuration is changed to (X_OH, posture).
+            scene: a GraspScene (any hand); its configuration is changed to (X_OH, joints).
             X_OH: (4, 4) or RigidTransform, the palm frame H in O [m].
-            posture: a HandPosture.
+            joints: {joint name: position} (others: the open hand) or the (n,) joint vector.
             name: path under /drake_grasp; several hands may be shown at once.
             rgba: one colour for the whole hand, or None for the model's colours (used when
                 ``name`` is first drawn).
         """
-        scene.set_configuration(X_OH, posture)
+        scene.set_configuration(X_OH, joints)
         frames = self._hands.get(name) or self._add_hand(scene, name, rgba)
         plant, context = scene.plant, _plant_context(scene)
         for body, frame_path in frames:
@@ -438,9 +440,9 @@ class GraspViewer:
 
         ``camera`` aims the camera at it with :meth:`look_at_grasp`.
         """
-        self.show_hand(scene, grasp.X_OH, grasp.posture, name=name)
+        self.show_hand(scene, grasp.X_OH, grasp.joints, name=name)
         if camera:
-            self.look_at_grasp(grasp.X_OH)
+            self.look_at_grasp(grasp.X_OH, reach=_reach(scene))
         if grasp.contacts:
             self.show_contacts([c.p_OC for c in grasp.contacts], [c.n_OC for c in grasp.contacts],
                                mu=mu, edges=edges)
@@ -507,10 +509,10 @@ class SearchRecorder:
         """Live drawing: the tried hand, and the best one when it changed."""
         v = self.viewer
         if grasp is not None:
-            v.show_hand(self.scene, grasp.X_OH, grasp.posture, name="tried")
+            v.show_hand(self.scene, grasp.X_OH, grasp.joints, name="tried")
         v.set_visible("tried", grasp is not None)
         if new_best is not None:
-            v.show_hand(self.scene, new_best.X_OH, new_best.posture, name="best")
+            v.show_hand(self.scene, new_best.X_OH, new_best.joints, name="best")
             points = _contact_points(new_best)
             for i, p in enumerate(self._contact_paths):
                 if i < len(points):
@@ -540,7 +542,7 @@ class SearchRecorder:
         def pose(grasp, name):
             key = (id(grasp), name)
             if key not in poses:
-                self.scene.set_configuration(grasp.X_OH, grasp.posture)
+                self.scene.set_configuration(grasp.X_OH, grasp.joints)
                 ctx = _plant_context(self.scene)
                 poses[key] = [(path, self.scene.plant.EvalBodyPoseInWorld(ctx, body))
                               for body, path in v._hands[name]]
@@ -644,6 +646,12 @@ def screenshot_html(html_path, png_path, *, size: tuple[int, int] = (800, 600),
 
 
 # ---- plant helpers ----------------------------------------------------------------------
+def _reach(scene) -> float:
+    """The scene's hand reach [m] (0.2 m for a stand-in scene without one)."""
+    kin = getattr(scene, "kinematics", None)
+    return float(getattr(kin, "reach", 0.2))
+
+
 def _hand_bodies(scene):
     """The plant bodies of the scene's hand (its model instance)."""
     plant = scene.plant

@@ -180,10 +180,12 @@ class GraspSimulator:
             result = force_closure(points, normals, cfg.mu, cfg.edges, reduction_point=0,
                                    radius=self.radius, solver=cfg.solver, validate=False)
             q_lp, fc = result.q_lp, result.force_closure
-        return SimulatedGrasp(np.array(X_OH, dtype=float), np.array(joints, dtype=float),
-                              np.array(preshape, dtype=float), tuple(contacts), float(q_lp), bool(fc),
-                              dict(stops), tuple(touched), bool(env_contact),
-                              self.hand.joint_names, self.hand.desc.preshape_names)
+        hand = self.hand
+        preshape = np.array(preshape, dtype=float)
+        return SimulatedGrasp(np.array(X_OH, dtype=float), hand.joint_dict(joints), preshape,
+                              tuple(contacts), float(q_lp), bool(fc), dict(stops), tuple(touched),
+                              bool(env_contact), tuple(hand.desc.preshape_names),
+                              hand.joint_dict(hand.open_joints(preshape)), None, hand.desc)
 
     def evaluate_posture(self, X_OH, joints) -> SimulatedGrasp:
         """Contacts and FC test of the hand placed exactly at (X_OH, joints); nothing moves.
@@ -197,7 +199,7 @@ class GraspSimulator:
             also when ``environment_contact``); ``stops`` is empty.
         """
         X = as_matrix(X_OH)
-        q = self.hand.check_joints(joints)
+        q = self.hand.check_joints(joints.joints if hasattr(joints, "joints") else joints)
         self.scene.set_configuration(X, q)
         self.engine.use(self.query_all)
         pairs, env_contact = self.engine.all_pairs_within(self.config.contact_tolerance)

@@ -373,17 +373,19 @@ class DistanceEngine:
                         env = True
         return out, env
 
-    def all_pairs_within(self, tol: float) -> tuple[list, bool]:
-        """:meth:`pairs_within` for every hand geometry, pruned by sphere gaps at the current
-        poses (no cached state used or changed)."""
+    def all_pairs_within(self, tol: float, hs=None) -> tuple[list, bool]:
+        """:meth:`pairs_within` for every hand geometry (or those in ``hs``), pruned by sphere
+        gaps at the current poses (no cached state used or changed)."""
         out, env = [], False
-        if not self.geoms:
+        hs = list(range(len(self.geoms))) if hs is None else list(hs)
+        if not hs:
             return out, env
-        c = self.centres(range(len(self.geoms)))
+        c = self.centres(hs)
         gaps = (np.linalg.norm(c[:, None, :] - self.fixed_c[None], axis=2)
-                - self.radius[:, None] - self.fixed_r[None])
+                - self.radius[hs][:, None] - self.fixed_r[None])
         pair, geoms, ids = self._pair, self.geoms, self.fixed_ids
-        for h, k in zip(*np.nonzero(gaps <= tol)):
+        for r, k in zip(*np.nonzero(gaps <= tol)):
+            h = hs[r]
             r = pair(geoms[h], ids[k])
             if r.distance <= tol:
                 if k < self.n_obj:

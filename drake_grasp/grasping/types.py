@@ -111,7 +111,7 @@ class SimulatedGrasp:
 
     Attributes:
         X_OH: (4, 4) palm frame H in O [m].
-        joints: (n,) the hand's joint vector [rad or m] (``joint_names`` order).
+        joints: {joint name: position} [rad or m] for every movable hand joint.
         preshape: (k,) the preshape values it was closed from.
         contacts: the contacts, in the documented order (the first is the reduction point).
         q_lp: Q_LP of Algorithm 1 (+inf if not FC or fewer than 3 contacts).
@@ -120,12 +120,14 @@ class SimulatedGrasp:
             ``evaluate_posture``.
         touched: the links that stopped at a contact (object, environment or hand).
         environment_contact: a hand body is within ``contact_tolerance`` of the environment.
-        joint_names, preshape_names: the hand's names for ``joints`` and ``preshape``.
+        preshape_names: the hand's names of the preshape values.
+        open_joints: {joint name: position} of the open hand it closed from (the pregrasp).
         r_ball: the Ferrari–Canny radius, once a quality computed it (None before).
+        hand: the HandDescription.
     """
 
     X_OH: np.ndarray
-    joints: np.ndarray
+    joints: dict
     preshape: np.ndarray
     contacts: tuple[Contact, ...]
     q_lp: float
@@ -133,13 +135,15 @@ class SimulatedGrasp:
     stops: dict = field(default_factory=dict)
     touched: tuple[str, ...] = ()
     environment_contact: bool = False
-    joint_names: tuple[str, ...] = ()
     preshape_names: tuple[str, ...] = ()
+    open_joints: dict = field(default_factory=dict)
     r_ball: float | None = None
+    hand: object = None
 
-    def joint_dict(self) -> dict[str, float]:
-        """{joint name: position} [rad or m]."""
-        return {n: float(v) for n, v in zip(self.joint_names, self.joints)}
+    @property
+    def joint_vector(self) -> np.ndarray:
+        """(n,) the joint positions in the hand's joint order [rad or m]."""
+        return np.array(list(self.joints.values()), dtype=float)
 
     def preshape_dict(self) -> dict[str, float]:
         """{preshape name: value}."""

@@ -267,7 +267,7 @@ class HandModel:
         for i in range(self._gains.shape[1]):
             j = int(np.flatnonzero(self._gains[:, i])[0])
             out.append(q[j] / self._gains[j, i])
-        return np.array(out, dtype=float)
+        return np.clip(np.array(out, dtype=float), self.preshape_lower, self.preshape_upper)
 
     def check_joints(self, q) -> np.ndarray:
         """(n,) a validated joint vector (a dict {name: value} is completed by the open hand)."""
