@@ -30,17 +30,17 @@ def hand_set(viewer: GraspViewer, mu: float) -> None:
     """The cylinder with the hand closed on it from the side (no planner needed)."""
     from pydrake.math import RigidTransform, RotationMatrix
 
-    from drake_grasp.hand import HandPosture
     from drake_grasp.objects import load_object
     from drake_grasp.scene import GraspScene
 
     obj = load_object("cylinder")
     scene = GraspScene(obj)
     X_OH = RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [0.022 + 0.04, 0, 0])
-    posture = HandPosture(0.0, np.full(3, 1.42), None)
+    posture = {f"finger{k}_proximal_joint": 1.42 for k in (1, 2, 3)}
+    posture.update({f"finger{k}_distal_joint": 1.42 / 3 + np.pi / 4 for k in (1, 2, 3)})
     scene.set_configuration(X_OH, posture)
     touching = [d for d in scene.hand_object_signed_distances(0.005) if d.distance > -1e-3]
-    grasp = SimpleNamespace(X_OH=X_OH.GetAsMatrix4(), posture=posture,
+    grasp = SimpleNamespace(X_OH=X_OH.GetAsMatrix4(), joints=posture,
                             contacts=[SimpleNamespace(p_OC=d.p_OC, n_OC=d.n_OC) for d in touching])
     viewer.show_object(obj)
     viewer.show_grasp(scene, grasp, mu=mu)

@@ -17,7 +17,7 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
 import meshcat_html as mh
-from drake_grasp.hand import HandPosture
+from barrett_joints import posture as HandPosture
 from drake_grasp.objects import load_object
 from drake_grasp.scene import GraspScene
 from drake_grasp.viz import (GraspViewer, find_chromium, screenshot_html, start_meshcat,
@@ -61,7 +61,7 @@ def hand_set_grasp(scene):
     scene.set_configuration(X_OH, posture)
     touching = [d for d in scene.hand_object_signed_distances(0.005) if d.distance > -1e-3]
     contacts = [SimpleNamespace(p_OC=d.p_OC, n_OC=d.n_OC, link=d.link_name) for d in touching]
-    return SimpleNamespace(X_OH=X_OH.GetAsMatrix4(), posture=posture, contacts=contacts)
+    return SimpleNamespace(X_OH=X_OH.GetAsMatrix4(), joints=posture, contacts=contacts)
 
 
 @pytest.fixture(scope="module")

@@ -15,11 +15,11 @@ from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from drake_grasp.errors import InputError
-from drake_grasp.hand import HandPosture
+from barrett_joints import posture as HandPosture
 from drake_grasp.objects import load_object
 from drake_grasp.patch import ContactPatcher, PatchConfig, contact_patch, expand_contacts
 from drake_grasp.scene import GraspScene
-from drake_grasp.simulate import GraspSimulator, SimulationConfig
+from drake_grasp.grasping import GraspSimulator, SimulationConfig
 
 LINK = "finger3_distal"
 POSTURE = HandPosture(0.0, [0.5, 0.5, 0.5])
@@ -157,10 +157,10 @@ def test_expand_contacts_on_simulated_grasps_stays_on_the_cube(cube_scene):
         # palm straight down onto the top face, random spread/roll: pads tend to land flat
         x = np.array([0.0, 0.0, rng.uniform(0, np.pi), rng.uniform(0, 2 * np.pi), 0.0, 0.0, 0.0])
         out = sim.run(x)
-        if out.best is None:
+        if not out.grasps:
             continue
-        g = out.best
-        cube_scene.set_configuration(g.X_OH, g.posture)
+        g = out.grasps[0]
+        cube_scene.set_configuration(g.X_OH, g.joints)
         new = expand_contacts(cube_scene, g.contacts, config=pcfg)
         assert {c.link for c in new} == {c.link for c in g.contacts}
         expanded_any |= len(new) > len(g.contacts)

@@ -13,7 +13,7 @@ import trimesh
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_grasp.errors import InputError
-from drake_grasp.hand import HandPosture
+from barrett_joints import posture as HandPosture
 from drake_grasp.objects import load_object
 from drake_grasp.scene import GraspScene
 

@@ -24,6 +24,15 @@ class Grasp:
     X_OH: np.ndarray
     posture: Posture
 
+    @property
+    def joints(self) -> dict:
+        """The grasp's {joint: position}, as SimulatedGrasp.joints (Barrett-like names)."""
+        p = self.posture
+        out = {"spread": float(p.spread)}
+        out.update({f"p{i}": float(v) for i, v in enumerate(p.proximal)})
+        out.update({f"d{i}": float(v) for i, v in enumerate(p.distal_angles)})
+        return out
+
 
 def random_grasps(rng, n, spread_m=0.03, clustered=True):
     """n grasps around a few centres, so many are near each other."""

@@ -17,7 +17,7 @@ import meshcat_html as mh
 from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import friction_cone_edges, primitive_wrenches
 from drake_grasp.errors import InputError
-from drake_grasp.hand import HandPosture
+from barrett_joints import posture as HandPosture
 from drake_grasp.objects import load_environment, load_object
 from drake_grasp.scene import GraspScene
 from drake_grasp.viz import (GraspViewer, sample_axes_through, sample_central_axes,
@@ -221,13 +221,13 @@ def _grasp(x: float, close: float, n_contacts: int = 3):
     X_OH = RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [x, 0.0, 0.0]).GetAsMatrix4()
     contacts = [SimpleNamespace(p_OC=np.array([0.04, 0.01 * k, 0.0]), n_OC=np.array([-1.0, 0, 0]),
                                 link="palm") for k in range(n_contacts)]
-    return SimpleNamespace(X_OH=X_OH, posture=HandPosture(0.3, np.full(3, close), None),
+    return SimpleNamespace(X_OH=X_OH, joints=HandPosture(0.3, np.full(3, close), None),
                            contacts=contacts)
 
 
 def test_hand_is_drawn_from_the_plant_at_X_OH(viewer, scene):
     g = _grasp(0.12, 0.8)
-    viewer.show_hand(scene, g.X_OH, g.posture)
+    viewer.show_hand(scene, g.X_OH, g.joints)
     html = viewer.static_html()
     X, objs = mh.transforms(html), mh.objects(html)
     np.testing.assert_allclose(X["/drake_grasp/hand/palm"], g.X_OH, atol=1e-12)  # the palm is H

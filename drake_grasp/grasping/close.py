@@ -436,8 +436,9 @@ class Closer:
         # every driven link was last measured where it stopped (stopped links do not move)
         pairs, env_fingers = engine.pairs_within(self.moving_geoms, tol)
         contacts = sim.read_contacts(static_pairs + pairs, sim.query_close)
+        broke = tuple(self.joint_names[j] for st in states for j in sorted(st.detached))
         return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
-                          env_contact or env_fingers, steps)
+                          env_contact or env_fingers, steps, broke)
 
     def _advance(self, st: ChainState, s_new: float, q: list) -> None:
         """Moves the chain to parameter s_new, adding its displacement bounds to ``moved``."""

@@ -202,6 +202,7 @@ class ClosedHand:
         contacts: hand–object contacts at the final configuration (documented order).
         environment_contact: a hand body within ``contact_tolerance`` of the environment.
         steps: closing iterations used.
+        breakaway: the coupled joints that broke away and closed alone.
     """
 
     joints: np.ndarray
@@ -210,3 +211,4 @@ class ClosedHand:
     contacts: tuple[Contact, ...]
     environment_contact: bool
     steps: int
+    breakaway: tuple[str, ...] = ()
