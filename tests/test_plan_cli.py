@@ -1,6 +1,6 @@
 """The planner CLI: input validation, exit codes, the result.json layout, atomic writing.
 
-Most tests swap ``drake_grasp.scene`` / ``drake_grasp.simulate`` for a small analytic stand-in
+Most tests swap ``drake_grasp.scene`` / ``drake_grasp.grasping`` for a small analytic stand-in
 that honours the simulation contract (``GraspSimulator.run`` / ``evaluate_posture``), so they
 test the planner's own bookkeeping (best grasp, counts, frames, Ctrl-C) in milliseconds. The
 end-to-end run with the real Drake simulation is ``test_plane_end_to_end``.
@@ -34,7 +34,7 @@ class FakeConfig:
     edges: int = 8
     d_back: float = 0.005
     approach_tolerance: float = 5e-4
-    objective: str = "q_lp"
+    contact_model: str = "point"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,39 +44,41 @@ class FakeContact:
     link: str
 
 
-@dataclasses.dataclass(frozen=True)
-class FakePosture:
-    spread: float
-    proximal: np.ndarray
-    distal: np.ndarray
-
-    @property
-    def distal_angles(self):
-        return self.distal
+def fake_joints(spread):
+    return {"spread_joint": float(spread), "finger_joint": 0.3}
 
 
 @dataclasses.dataclass
 class FakeGrasp:
     X_OH: np.ndarray
-    posture: FakePosture
+    joints: dict
     contacts: tuple
     q_lp: float
     force_closure: bool
-    r_ball: float | None
+    r_ball: float | None = None
+    preshape: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(1))
+    preshape_names: tuple = ("spread",)
 
 
 @dataclasses.dataclass
 class FakeOutcome:
-    best: FakeGrasp | None
+    grasps: tuple
     tested: int
     fc: int
     collided: bool
-    grasps: tuple = ()
+
+    @property
+    def best(self):  # the stand-in gives one grasp per posture
+        return self.grasps[0]
 
 
 class FakeScene:
-    def __init__(self, obj, environment=()):
+    def __init__(self, obj, environment=(), hand=None):
         self.obj, self.environment = obj, tuple(environment)
+        desc = hand if hand is not None else types.SimpleNamespace(
+            name="barrett", source="barrett", palm=types.SimpleNamespace(frame="palm"))
+        self.hand = types.SimpleNamespace(desc=desc, preshape_lower=np.zeros(1),
+                                          preshape_upper=np.full(1, np.pi))
 
 
 class FakeSimulator:
@@ -89,29 +91,28 @@ class FakeSimulator:
     def __init__(self, scene, config):
         self.scene, self.config = scene, config
         from drake_grasp.posture import approach_radius
-        self.rho_h = approach_radius(scene.obj.radius)
+        self.radius = float(scene.obj.radius)
+        self.rho_h = approach_radius(scene.obj.radius, 0.22)
 
     def run(self, x_sp):
         if FakeSimulator.interrupt_at == len(FakeSimulator.log) + 1:
             raise KeyboardInterrupt
         from drake_grasp.posture import palm_pose
         X_OH = palm_pose(x_sp, self.rho_h)
-        posture = FakePosture(float(x_sp[2]), np.full(3, 0.3), np.full(3, 0.3 / 3 + np.pi / 4))
-        grasp = self.evaluate_posture(X_OH, posture)
-        outcome = FakeOutcome(grasp, tested=3, fc=int(grasp.force_closure), collided=False,
-                              grasps=(grasp,))
+        grasp = self.evaluate_posture(X_OH, fake_joints(x_sp[2]))
+        grasp.preshape = np.array([float(x_sp[2])])
+        outcome = FakeOutcome((grasp,), tested=3, fc=int(grasp.force_closure), collided=False)
         FakeSimulator.log.append(outcome)
         return outcome
 
-    def evaluate_posture(self, X_OH, posture):
+    def evaluate_posture(self, X_OH, joints):
         o = X_OH[:3, 3]
         fc = (o[0] > -0.1) and not FakeSimulator.never_fc
-        q = 0.7 + float(np.sum((o / self.rho_h - [1.0, 0.0, 0.0]) ** 2)) + 0.1 * posture.spread
+        q = 0.7 + float(np.sum((o / self.rho_h - [1.0, 0.0, 0.0]) ** 2)) + 0.1 * joints["spread_joint"]
         r = self.scene.obj.radius
-        contacts = tuple(FakeContact(p_OC=r * X_OH[:3, k], n_OC=-X_OH[:3, k], link=f"link{k}")
+        contacts = tuple(FakeContact(p_OC=r * X_OH[:3, k] * (1 + 0.1 * k), n_OC=-X_OH[:3, k], link=f"link{k}")
                          for k in range(3))
-        r_ball = 1.0 / q if (fc and self.config.objective == "r_ball") else None
-        return FakeGrasp(X_OH.copy(), posture, contacts, q if fc else math.inf, fc, r_ball)
+        return FakeGrasp(X_OH.copy(), dict(joints), contacts, q if fc else math.inf, fc)
 
 
 class FakeViewer:
@@ -143,10 +144,10 @@ class FakeViewer:
 def fake_sim(monkeypatch, tmp_path):
     scene = types.ModuleType("drake_grasp.scene")
     scene.GraspScene = FakeScene
-    simulate = types.ModuleType("drake_grasp.simulate")
-    simulate.GraspSimulator, simulate.SimulationConfig = FakeSimulator, FakeConfig
+    grasping = types.ModuleType("drake_grasp.grasping")
+    grasping.GraspSimulator, grasping.SimulationConfig = FakeSimulator, FakeConfig
     monkeypatch.setitem(sys.modules, "drake_grasp.scene", scene)
-    monkeypatch.setitem(sys.modules, "drake_grasp.simulate", simulate)
+    monkeypatch.setitem(sys.modules, "drake_grasp.grasping", grasping)
     viz = types.ModuleType("drake_grasp.viz")
     viz.GraspViewer = FakeViewer
     viz.LOCALHOST = "127.0.0.1"
@@ -345,8 +346,10 @@ def test_result_layout_frames_and_reevaluation(capsys, fake_sim, box, tmp_path):
     # re-evaluating the recorded pose and angles reproduces Q_LP and the contacts
     sim = FakeSimulator(FakeScene(types.SimpleNamespace(radius=result["object"]["radius"])),
                         FakeConfig())
-    again = sim.evaluate_posture(X_OH, FakePosture(best["spread"], np.array(best["proximal"]),
-                                                   np.array(best["distal"])))
+    assert best["joints"] == best_run.joints and best["preshape"] == {"spread": best_run.preshape[0]}
+    assert not {"spread", "proximal", "distal"} & set(best)
+    assert result["hand"] == {"name": "barrett", "description": "barrett", "palm_frame": "palm"}
+    again = sim.evaluate_posture(X_OH, best["joints"])
     assert again.q_lp == pytest.approx(result["q_lp"], rel=1e-12)
     np.testing.assert_allclose([c.p_OC + OFFSET for c in again.contacts],
                                [c["point"] for c in best["contacts"]], atol=1e-9)
@@ -412,7 +415,10 @@ def test_r_ball_objective_maximizes_r_ball(capsys, fake_sim, box, tmp_path):
                             "--objective", "r_ball", "--out", tmp_path / "r")
     assert code == 0, err
     result = read_result(tmp_path / "r")
-    rb = [o.best.r_ball for o in fake_sim.log if o.best.force_closure]
+    from drake_grasp.quality import WrenchSetting, r_ball_of
+
+    setting = WrenchSetting(1.0, 8, result["object"]["radius"])
+    rb = [r_ball_of(o.best, setting) for o in fake_sim.log if o.best.force_closure]
     assert result["params"]["objective"] == "r_ball"
     assert result["r_ball"] == max(rb) == result["history"][-1]["best"]
 
@@ -448,10 +454,9 @@ def test_non_watertight_mesh_warns_and_still_runs(capsys, fake_sim, tmp_path, mo
 
 def test_plane_end_to_end_reevaluates_to_the_recorded_grasp(capsys, tmp_path):
     """The real pipeline on the shipped plane: result.json replays to the same Q_LP/contacts."""
-    from drake_grasp.hand import HandPosture
+    from drake_grasp.grasping import GraspSimulator, SimulationConfig
     from drake_grasp.objects import load_object
     from drake_grasp.scene import GraspScene
-    from drake_grasp.simulate import GraspSimulator, SimulationConfig
 
     code, out, err = run_main(capsys, "--object", "plane.obj", "--iterations", 3, "--seed", 1,
                               "--out", tmp_path)
@@ -465,8 +470,7 @@ def test_plane_end_to_end_reevaluates_to_the_recorded_grasp(capsys, tmp_path):
 
     obj = load_object("plane.obj")
     sim = GraspSimulator(GraspScene(obj), SimulationConfig())
-    again = sim.evaluate_posture(pose_in_object_frame(best, result["center_of_mass"]),
-                                 HandPosture(best["spread"], best["proximal"], best["distal"]))
+    again = sim.evaluate_posture(pose_in_object_frame(best, result["center_of_mass"]), best["joints"])
     assert again.q_lp == pytest.approx(result["q_lp"], rel=1e-6)
     got = sorted((c.link, tuple(np.asarray(c.p_OC) + result["center_of_mass"]))
                  for c in again.contacts)
@@ -501,10 +505,10 @@ def test_load_result_rejects_a_file_that_is_not_a_result(tmp_path):
 
 def test_cli_choices_are_the_simulation_s():
     """plan.py keeps Drake-free copies of the choices for argparse: they must not drift."""
-    from drake_grasp import simulate
+    from drake_grasp import grasping, quality
 
-    assert plan_module.OBJECTIVES == simulate.OBJECTIVES
-    assert plan_module.CONTACT_MODELS == simulate.CONTACT_MODELS
+    assert plan_module.OBJECTIVES is quality.OBJECTIVES
+    assert plan_module.CONTACT_MODELS == grasping.CONTACT_MODELS
 
 
 def test_patch_contact_model_from_the_cli(capsys, tmp_path):
@@ -534,7 +538,7 @@ def test_top_k_grasps_are_distinct_ranked_and_start_with_the_best(capsys, fake_s
     assert all(t["r_ball"] is not None and t["force_closure"] for t in top)
     t = Distinctness(**r["distinct"])
     X = np.array([x["X_FH"] for x in top])
-    q = np.array([[x["spread"], *x["proximal"], *x["distal"]] for x in top])
+    q = np.array([[x["joints"][k] for k in sorted(x["joints"])] for x in top])
     for i in range(1, len(top)):
         assert not near(X[i], q[i], X[:i], q[:i], t).any()
 

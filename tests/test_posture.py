@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 
 from drake_grasp.errors import InputError
-from drake_grasp.posture import (APPROACH_MARGIN, HAND_CLEARANCE, PERIODIC, StartingPosture,
-                                 approach_radius, palm_pose, palm_position, posture_bounds,
+from drake_grasp.posture import (APPROACH_MARGIN, PERIODIC, StartingPosture, approach_radius,
+                                 palm_pose, palm_position, periodic, posture_bounds, split_x_sp,
                                  target_point)
 
 R_OBJ = 0.12
-RHO_H = approach_radius(R_OBJ)
+HAND_CLEARANCE = 0.2  # [m] a hand's reach (the hands' own: tests/test_hand_model.py)
+RHO_H = approach_radius(R_OBJ, HAND_CLEARANCE)
 
 
 def random_postures(n, seed=0, radius=R_OBJ):
@@ -97,7 +98,7 @@ def test_aiming_at_the_centre_gives_the_spherical_frame():
 
 
 def test_open_hand_starts_outside_the_bounding_sphere():
-    assert approach_radius(R_OBJ) == pytest.approx(R_OBJ + HAND_CLEARANCE + APPROACH_MARGIN)
+    assert approach_radius(R_OBJ, HAND_CLEARANCE) == pytest.approx(R_OBJ + HAND_CLEARANCE + APPROACH_MARGIN)
     rng = np.random.default_rng(4)
     for x in random_postures(100, seed=5):
         X_OH = palm_pose(x, RHO_H)
@@ -108,7 +109,7 @@ def test_open_hand_starts_outside_the_bounding_sphere():
         p = X_OH[:3, 3] + u
         assert np.linalg.norm(p, axis=1).min() >= R_OBJ + APPROACH_MARGIN - 1e-12
     with pytest.raises(InputError):
-        approach_radius(-0.1)
+        approach_radius(-0.1, HAND_CLEARANCE)
 
 
 def test_input_errors():
@@ -128,3 +129,20 @@ def test_starting_posture_round_trip():
     sp = StartingPosture.from_array(x)
     np.testing.assert_array_equal(sp.as_array(), x)
     assert sp.spread == x[2] and sp.rho_s == x[6]
+
+
+@pytest.mark.parametrize("k", [0, 1, 3])
+def test_any_number_of_preshape_values(k):
+    """x_sp = [θ1 θ2 s_1..s_k θ4 q1 q2 ρs]: the pose ignores the preshape values, which sit
+    between θ2 and θ4; k = 1 is the paper's vector."""
+    rng = np.random.default_rng(7)
+    lower, upper = posture_bounds(R_OBJ, np.full(k, -0.5), np.full(k, 0.5))
+    assert lower.shape == upper.shape == (6 + k,)
+    np.testing.assert_array_equal(periodic(k), np.r_[True, False, np.zeros(k, bool), True, True, False, False])
+    for _ in range(20):
+        x = rng.uniform(lower, upper)
+        pose, pre = split_x_sp(x)
+        np.testing.assert_array_equal(pre, x[2:2 + k])
+        barrett = np.r_[pose[:2], 0.3, pose[2:]]  # the same pose with one (other) preshape value
+        np.testing.assert_allclose(palm_pose(x, RHO_H), palm_pose(barrett, RHO_H), atol=1e-15)
+    np.testing.assert_array_equal(periodic(1), PERIODIC)

@@ -1,7 +1,8 @@
-"""The Barrett hand model and its API: URDF, joints, limits, coupling, forward kinematics.
+"""HandModel on the shipped hands: position maps, limits, the Barrett kinematics, levers, reach.
 
-Expected fingertip positions come from an independent implementation of the BH8 manual's
-D-H table (Craig's modified convention) written here, not from drake_grasp.hand.
+Expected Barrett fingertip positions come from an independent implementation of the BH8
+manual's D-H table (Craig's modified convention) written here, not from the model; the lever
+bounds and the reach are checked against the plant's forward kinematics.
 """
 
 import importlib.util
@@ -14,17 +15,16 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex, RevoluteJoint
 
+from barrett_joints import posture as HandPosture
 from drake_grasp.errors import InputError
-from drake_grasp.hand import (
-    DISTAL_LOWER_LIMIT,
-    DISTAL_UPPER_LIMIT,
-    PROXIMAL_LIMIT,
-    SPREAD_LIMIT,
-    BarrettHand,
-    HandPosture,
-    coupled_distal,
-)
-from drake_grasp.paths import BARRETT_URDF, MODELS_DIR
+from drake_grasp.hands.model import HandModel
+from drake_grasp.paths import MODELS_DIR
+
+BARRETT_URDF = MODELS_DIR / "barrett.urdf"
+PROXIMAL_LIMIT, SPREAD_LIMIT = 0.8 * math.pi, math.pi
+DISTAL_LOWER_LIMIT = math.pi / 4
+DISTAL_UPPER_LIMIT = PROXIMAL_LIMIT / 3 + math.pi / 4
+FINGER_NAMES = ("finger1", "finger2", "finger3")
 
 # Published BH8-280 dimensions [m] (manual, D-H link parameters for fingers).
 AW, A1, A2, A3, D3, DW = 0.025, 0.050, 0.070, 0.050, 0.0095, 0.084
@@ -53,13 +53,14 @@ def dh_fingertip_H(finger, spread, proximal, distal):
 @pytest.fixture(scope="module")
 def hand():
     plant = MultibodyPlant(0.0)
-    h = BarrettHand.add_to(plant)
+    h = HandModel.add_to(plant, "barrett")
     plant.Finalize()
     return h, plant.CreateDefaultContext()
 
 
 def tips(h, ctx):
-    return {f: h.fingertip_frame(f).CalcPoseInWorld(ctx).translation() for f in h.finger_names}
+    return {f: h.plant.GetFrameByName(f"{f}_tip", h.model_instance).CalcPoseInWorld(ctx).translation()
+            for f in FINGER_NAMES}
 
 
 def test_urdf_is_the_generators_output():
@@ -91,19 +92,6 @@ def test_urdf_parses_strictly_with_expected_joints_and_limits():
     assert plant.num_constraints() == 0  # no <mimic>: the distal joints stay free DOF
 
 
-def test_limits_constants_match_paper():
-    assert PROXIMAL_LIMIT == pytest.approx(0.8 * math.pi)
-    assert SPREAD_LIMIT == pytest.approx(math.pi)
-    assert DISTAL_LOWER_LIMIT == pytest.approx(math.pi / 4)
-    assert DISTAL_UPPER_LIMIT == pytest.approx(PROXIMAL_LIMIT / 3 + math.pi / 4)
-
-
-def test_coupled_distal_vectorized():
-    p = np.array([[0.0, 0.3], [1.2, 0.8 * math.pi]])
-    np.testing.assert_allclose(coupled_distal(p), p / 3 + math.pi / 4)
-    assert coupled_distal(0.0) == pytest.approx(math.pi / 4)
-
-
 @pytest.mark.parametrize("spread,proximal", [(0.0, (0, 0, 0)), (0.7, (0.2, 1.1, 2.0)),
                                              (math.pi, (2.5, 0.0, 1.3))])
 def test_plant_positions_apply_coupling_and_spread(hand, spread, proximal):
@@ -116,37 +104,7 @@ def test_plant_positions_apply_coupling_and_spread(hand, spread, proximal):
     for i, f in enumerate(h.finger_names):
         assert angle(f"{f}_proximal_joint") == pytest.approx(proximal[i])
         assert angle(f"{f}_distal_joint") == pytest.approx(proximal[i] / 3 + math.pi / 4)
-    assert h.posture(ctx) == HandPosture(spread, proximal)
-
-
-def test_explicit_distal_is_kept_for_breakaway(hand):
-    h, ctx = hand
-    posture = HandPosture(0.2, (0.5, 0.5, 0.5), distal=(1.0, DISTAL_UPPER_LIMIT, 0.9))
-    assert not posture.is_coupled
-    h.set(h.plant, ctx, RigidTransform(), posture)
-    np.testing.assert_allclose(h.posture(ctx).distal, (1.0, DISTAL_UPPER_LIMIT, 0.9))
-    assert posture.coupled().is_coupled
-
-
-@pytest.mark.parametrize("kwargs", [
-    dict(spread=-0.1), dict(spread=math.pi + 0.01), dict(spread=float("nan")),
-    dict(proximal=(0, 0, 2.6)), dict(proximal=(-0.01, 0, 0)), dict(proximal=(0, 0)),
-    dict(proximal=(0, np.nan, 0)), dict(distal=(0.5, 1, 1)), dict(distal=(1, 1, 1.7)),
-])
-def test_posture_limits_raise_input_error(kwargs):
-    with pytest.raises(InputError):
-        HandPosture(**kwargs)
-
-
-def test_posture_clipped_and_tolerance():
-    p = HandPosture.clipped(4.0, (-1, 1, 9), distal=(0, 1, 9))
-    assert p.spread == SPREAD_LIMIT
-    np.testing.assert_allclose(p.proximal, (0, 1, PROXIMAL_LIMIT))
-    np.testing.assert_allclose(p.distal, (DISTAL_LOWER_LIMIT, 1, DISTAL_UPPER_LIMIT))
-    snapped = HandPosture(SPREAD_LIMIT + 1e-12, (PROXIMAL_LIMIT + 1e-12,) * 3)
-    assert snapped.spread == SPREAD_LIMIT and snapped.proximal.max() == PROXIMAL_LIMIT
-    with pytest.raises(ValueError):  # read-only arrays
-        p.proximal[0] = 0.3
+    np.testing.assert_allclose(h.joints(ctx), h.check_joints(HandPosture(spread, proximal)), atol=1e-15)
 
 
 @pytest.mark.parametrize("spread,proximal", [
@@ -225,9 +183,9 @@ def test_palm_pose_moves_the_whole_hand_rigidly(hand):
 def test_quaternion_of_4x4_near_180_degrees(hand, R):
     h, _ = hand
     X = RigidTransform(R, [0.0, 0.0, 0.1])
-    q_rt = h.positions(X, HandPosture())
-    q_m = h.positions(X.GetAsMatrix4(), HandPosture())
-    s = h.position_slots["quat"]
+    q_rt = h.positions(X, h.check_joints(HandPosture()))
+    q_m = h.positions(X.GetAsMatrix4(), h.check_joints(HandPosture()))
+    s = h.quat_slots
     assert abs(abs(np.dot(q_rt[s], q_m[s])) - 1) < 1e-12  # same rotation (q ~ -q)
     np.testing.assert_allclose(np.delete(q_rt, s), np.delete(q_m, s))
 
@@ -240,9 +198,9 @@ def test_bad_pose_raises(hand):
         h.set(h.plant, ctx, M, HandPosture())
     M = np.diag([1.0, 1.0, -1.0, 1.0])  # a reflection
     with pytest.raises(InputError):
-        h.positions(M, HandPosture())
+        h.positions(M, h.check_joints(HandPosture()))
     with pytest.raises(InputError):
-        h.positions(np.eye(3), HandPosture())
+        h.positions(np.eye(3), h.check_joints(HandPosture()))
 
 
 def test_names_and_finger_of(hand):
@@ -261,22 +219,124 @@ def test_names_and_finger_of(hand):
 
 def test_add_to_rejects_finalized_plant_and_duplicate_name():
     plant = MultibodyPlant(0.0)
-    BarrettHand.add_to(plant)
+    HandModel.add_to(plant, "barrett")
     with pytest.raises(InputError):
-        BarrettHand.add_to(plant)
-    other = BarrettHand.add_to(plant, "left")
+        HandModel.add_to(plant, "barrett")
+    other = HandModel.add_to(plant, "barrett", name="left")
     assert plant.GetModelInstanceName(other.model_instance) == "left"
     plant.Finalize()
     with pytest.raises(InputError):
-        BarrettHand.add_to(plant, "right")
+        HandModel.add_to(plant, "barrett", name="right")
 
 
-def test_hand_exposes_limits_equal_to_the_plant(hand):
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(finger1_spread_joint=-0.1), dict(finger1_proximal_joint=2.6), dict(finger3_distal_joint=0.5),
+    dict(finger2_proximal_joint=float("nan")), dict(thumb=0.1),
+])
+def test_joint_limits_raise_input_error(hand, kwargs):
+    h, _ = hand
+    with pytest.raises(InputError):
+        h.check_joints(kwargs)
+
+
+def test_limits_are_the_plant_s_and_the_paper_s(hand):
     h, _ = hand
     lo, hi = h.plant.GetPositionLowerLimits(), h.plant.GetPositionUpperLimits()
-    s = h.position_slots
-    np.testing.assert_allclose(hi[s["spread"]], h.spread_limit)
-    np.testing.assert_allclose(hi[s["proximal"]], h.proximal_limit)
-    np.testing.assert_allclose(lo[s["distal"]], h.distal_lower_limit)
-    np.testing.assert_allclose(hi[s["distal"]], h.distal_upper_limit)
-    assert h.distal_upper_limit == pytest.approx(coupled_distal(h.proximal_limit))
+    np.testing.assert_allclose(lo[h.joint_slots], h.lower)
+    np.testing.assert_allclose(hi[h.joint_slots], h.upper)
+    limits = dict(zip(h.joint_names, zip(h.lower, h.upper)))
+    assert limits["finger1_spread_joint"] == pytest.approx((0.0, SPREAD_LIMIT))
+    assert limits["finger2_proximal_joint"] == pytest.approx((0.0, PROXIMAL_LIMIT))
+    assert limits["finger3_distal_joint"] == pytest.approx((DISTAL_LOWER_LIMIT, DISTAL_UPPER_LIMIT))
+    # the open hand: proximal 0, distal coupled at π/4 (eq. 23), spread as given
+    q = h.joint_dict(h.open_joints([0.7]))
+    assert q["finger1_spread_joint"] == q["finger2_spread_joint"] == 0.7
+    assert q["finger3_proximal_joint"] == 0.0 and q["finger3_distal_joint"] == pytest.approx(math.pi / 4)
+    with pytest.raises(InputError, match="preshape"):
+        h.open_joints([3.5])
+
+
+# ------------------------------------------------------------------ every shipped hand
+
+
+def scene_of(name):
+    from drake_grasp.objects import load_object
+    from drake_grasp.scene import GraspScene
+
+    return GraspScene(load_object("cube"), hand=name)
+
+
+@pytest.fixture(scope="module", params=["barrett", "gripper", "shadow"])
+def any_scene(request):
+    return scene_of(request.param)
+
+
+def link_points_world(scene, link):
+    kin = scene.kinematics
+    pts, pad = kin.link_points[link]
+    X = scene.plant.EvalBodyPoseInWorld(scene.plant_context, scene.hand.body(link))
+    return X.multiply(pts.T).T, pad
+
+
+def test_reach_contains_every_collision_geometry_of_the_open_hand(any_scene):
+    """Every collision shape's points (box corners, hull vertices, sphere/capsule centres plus
+    radius) of the open hand, at random and extreme preshapes, lie within the reach of H."""
+    scene = any_scene
+    hand, kin = scene.hand, scene.kinematics
+    rng = np.random.default_rng(0)
+    lo, hi = hand.preshape_lower, hand.preshape_upper
+    samples = [lo, hi] + [lo + rng.random(len(lo)) * (hi - lo) for _ in range(40)]
+    worst = 0.0
+    for s in samples:
+        scene.set_configuration(np.eye(4), hand.open_joints(s))
+        o_H = hand.pose(scene.plant_context).translation()
+        for link in kin.link_points:
+            p, pad = link_points_world(scene, link)
+            worst = max(worst, float(np.linalg.norm(p - o_H, axis=1).max()) + pad)
+    assert worst <= kin.reach
+    assert kin.reach <= worst + 0.01  # and it is not loose by more than a centimetre
+
+
+def test_lever_bounds_hold_for_the_plant_kinematics(any_scene):
+    """|Δp| ≤ ρ_jℓ(q)·|Δq_j| for every collision point of every link a closing joint moves, when
+    joint j moves toward closed from random configurations (the bounds' contract)."""
+    scene = any_scene
+    hand, kin = scene.hand, scene.kinematics
+    rng = np.random.default_rng(1)
+    drives = list(hand.drives)
+    joints = [(d.joint, d.direction) for d in drives] + [
+        (f.joint, f.direction) for d in drives for f in d.followers]
+    checked = 0
+    for _ in range(12):
+        q = hand.open_joints(hand.preshape_lower + rng.random(len(hand.preshape_lower))
+                             * (hand.preshape_upper - hand.preshape_lower))
+        for d in drives:  # a random point of the closing
+            q[d.joint] = d.open + rng.random() * (d.closed - d.open)
+            for f in d.followers:
+                q[f.joint] = np.clip(f.ratio * q[d.joint] + f.offset, hand.lower[f.joint], hand.upper[f.joint])
+        for j, direction in joints:
+            dq = direction * rng.uniform(1e-3, 0.05)
+            q2 = q.copy()
+            q2[j] = np.clip(q[j] + dq, hand.lower[j], hand.upper[j])
+            step = abs(q2[j] - q[j])
+            for link in kin.moved_by(j):
+                scene.set_configuration(np.eye(4), q)
+                a, _ = link_points_world(scene, link)
+                scene.set_configuration(np.eye(4), q2)
+                b, _ = link_points_world(scene, link)
+                assert np.linalg.norm(b - a, axis=1).max() <= kin.lever(j, link).at(q) * step + 1e-12
+                checked += 1
+    assert checked > 20
+
+
+def test_offset_palm_frame_places_H_not_the_body():
+    """The Shadow palm frame H is offset from its palm body: X_OH places H exactly."""
+    scene = scene_of("shadow")
+    hand = scene.hand
+    X_OH = RigidTransform(RollPitchYaw(0.3, -0.4, 1.0), [0.1, 0.2, -0.3])
+    scene.set_configuration(X_OH, hand.open_joints(hand.preshape_lower))
+    np.testing.assert_allclose(hand.pose(scene.plant_context).GetAsMatrix4(), X_OH.GetAsMatrix4(), atol=1e-12)
+    X_OB = scene.plant.EvalBodyPoseInWorld(scene.plant_context, hand.palm_body)
+    assert np.linalg.norm(X_OB.translation() - X_OH.translation()) > 1e-3  # really offset
