@@ -117,7 +117,7 @@ def test_input_errors():
     with pytest.raises(InputError, match="rho_h"):
         palm_pose(x, x[6] * 0.5)
     with pytest.raises(InputError, match="shape"):
-        palm_pose(x[:6], RHO_H)
+        palm_pose(x[:5], RHO_H)
     bad = x.copy()
     bad[2] = np.nan
     with pytest.raises(InputError, match="finite"):
