@@ -181,25 +181,38 @@ BARRETT_HAND = [
     md("""
 # 2. The Barrett hand and its postures
 
-**You will learn** how drake_grasp models the Barrett BH8-280 hand in a Drake `MultibodyPlant`:
-the four internal degrees of freedom (spread θ3 and the proximal angles θ_i1), the distal
-coupling θ_i2 = θ_i1/3 + π/4 (eq. 23), the joint limits (eq. 22), fingertip positions, and how
-the hand closes on an object (the breakaway clutch of §5.1) — drawn in Meshcat.
+**You will learn** how drake_grasp models the Barrett BH8-280 hand in a Drake `MultibodyPlant`
+from its URDF and its description `models/barrett.yaml` (`docs/hands.md`): the preshape value
+(the spread θ3), the closing joints (the proximal angles θ_i1), the distal coupling
+θ_i2 = θ_i1/3 + π/4 (eq. 23) with its breakaway clutch, the joint limits (eq. 22), fingertip
+positions, and how the hand closes on an object — drawn in Meshcat.
 
 **Paper:** §5.1 (the hand), §5.1.1 (the palm frame H: z_H points at the object) and §5.1.2
-(closing the fingers). Poses are `X_OH`, the palm frame H in the object frame O, in metres.
-Nothing here is slow, so this notebook has no test mode.
+(closing the fingers). Poses are `X_OH`, the palm frame H in the object frame O, in metres;
+joint positions are dicts {joint name: value} [rad]. Nothing here is slow, so this notebook has
+no test mode.
 """),
     code("""
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_grasp.errors import InputError
-from drake_grasp.hand import HandPosture, coupled_distal
+from drake_grasp.grasping import GraspSimulator
+from drake_grasp.hands import load_hand_description
 from drake_grasp.objects import load_object
 from drake_grasp.scene import GraspScene
-from drake_grasp.simulate import GraspSimulator
 from drake_grasp.viz import GraspViewer, start_meshcat
+"""),
+    md("""
+The description: the palm frame, the fingers, the preshape (the spread sets both spread joints),
+the closing joints and the couplings, checked against the URDF when it loads.
+"""),
+    code("""
+desc = load_hand_description("barrett")
+print("preshape:", [(p.name, p.joints, (p.lower, p.upper)) for p in desc.preshape])
+print("closing:", [(c.joint, c.open, round(c.closed, 4)) for c in desc.closing])
+print("couplings:", [(c.joint, c.follows, round(c.ratio, 4), round(c.offset, 4), c.breakaway)
+                     for c in desc.couplings])
 """),
     md("""
 A scene holds the floating hand and the object in one plant + SceneGraph. The shipped cube is
@@ -207,33 +220,38 @@ A scene holds the floating hand and the object in one plant + SceneGraph. The sh
 """),
     code("""
 cube = load_object("cube")
-scene = GraspScene(cube)
+scene = GraspScene(cube, hand="barrett")
 hand = scene.hand
 print(cube)
 print("joints:", hand.joint_names)
-print(f"limits [rad]: spread [0, {hand.spread_limit:.4f}], proximal [0, {hand.proximal_limit:.4f}], "
-      f"distal [{hand.distal_lower_limit:.4f}, {hand.distal_upper_limit:.4f}]")
+print("limits [rad]:", {j: (round(lo, 4), round(hi, 4)) for j, lo, hi in zip(hand.joint_names, hand.lower, hand.upper)})
+print(f"reach (from the URDF): {scene.kinematics.reach:.4f} m")
 """),
     md("""
-A `HandPosture` holds θ3 and the three θ_i1; leaving `distal` out couples the distal joints
-(eq. 23). At θ_i1 = 0 the distal link is already bent by π/4.
+The open hand at a spread: proximal angles 0, distal angles coupled (eq. 23): at θ_i1 = 0 the
+distal link is already bent by π/4. A posture is any {joint: value}; the joints not given keep
+the open hand's values.
 """),
     code("""
-for theta1 in (0.0, np.pi / 4, np.pi / 2, hand.proximal_limit):
-    posture = HandPosture(spread=0.0, proximal=theta1)  # a scalar goes to all three fingers
-    print(f"theta_i1 = {theta1:.4f} rad -> theta_i2 = {posture.distal_angles[0]:.4f} rad "
-          f"(theta_i1/3 + pi/4 = {coupled_distal(theta1):.4f}), coupled: {posture.is_coupled}")
+def barrett(spread, theta1):
+    q = hand.joint_dict(hand.open_joints([spread]))
+    for f in ("finger1", "finger2", "finger3"):
+        q[f"{f}_proximal_joint"] = theta1
+        q[f"{f}_distal_joint"] = theta1 / 3 + np.pi / 4
+    return q
+
+print(hand.joint_dict(hand.open_joints([0.5])))
+print(barrett(0.0, np.pi / 2))
 """),
     md("""
-Angles outside the limits are refused with a one-line `InputError` naming the value and the
-fix; `HandPosture.clipped` clips instead.
+Positions outside the limits are refused with a one-line `InputError` naming the joint and the
+fix.
 """),
     code("""
 try:
-    HandPosture(spread=0.0, proximal=[0.5, 0.5, 3.0])
+    hand.check_joints({"finger3_proximal_joint": 3.0})
 except InputError as error:
     print("InputError:", error)
-print("clipped:", HandPosture.clipped(0.0, [0.5, 0.5, 3.0]).proximal)
 """),
     md("""
 Place the palm 90 mm above the cube's centre, z_H pointing down at it (a half turn about x),
@@ -244,17 +262,17 @@ next to finger 3.
     code("""
 X_OH = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, 0.09])
 postures = {
-    "open, spread 0": HandPosture(0.0, 0.0),
-    "open, spread pi/2": HandPosture(np.pi / 2, 0.0),
-    "half closed, spread pi/2": HandPosture(np.pi / 2, 0.6),
-    "spread pi, closed": HandPosture(np.pi, 1.2),
+    "open, spread 0": barrett(0.0, 0.0),
+    "open, spread pi/2": barrett(np.pi / 2, 0.0),
+    "half closed, spread pi/2": barrett(np.pi / 2, 0.6),
+    "spread pi, closed": barrett(np.pi, 1.2),
 }
+fingers = ("finger1", "finger2", "finger3")
 for label, posture in postures.items():
     scene.set_configuration(X_OH, posture)
-    tips = [hand.fingertip_frame(f).CalcPoseInWorld(scene.plant_context).translation()
-            for f in hand.finger_names]
-    print(f"{label:26s}" + "  ".join(f"{f}: {np.round(p * 1000, 1)} mm"
-                                     for f, p in zip(hand.finger_names, tips)))
+    tips = [scene.plant.GetFrameByName(f"{f}_tip", hand.model_instance)
+            .CalcPoseInWorld(scene.plant_context).translation() for f in fingers]
+    print(f"{label:26s}" + "  ".join(f"{f}: {np.round(p * 1000, 1)} mm" for f, p in zip(fingers, tips)))
 """),
     md("""
 In Meshcat: the same postures side by side, 0.3 m apart along x (away from the cube, which
@@ -271,23 +289,23 @@ for k, (label, posture) in enumerate(postures.items()):
 viewer.look_at([0.75, 0.0, 0.0], 0.6)
 """),
     md("""
-Closing the hand as the Barrett hand does (§5.1.2): all fingers turn together; a finger stops
-when its distal link touches, its clutch breaks away when the proximal link touches first, and a
-finger that touches nothing ends at the limit. `GraspSimulator.close` does that with
-collision-free steps; `evaluate_posture` then reads the contacts and runs the FC test. With the
-palm 2 mm above the top face the proximal links hit the cube's edges first and every clutch
-breaks away (the posture is then no longer coupled); at 120 mm and spread π/2, fingers 1 and 2
-pass beside the cube and close to their limit.
+Closing the hand as the Barrett hand does (§5.1.2, GraspIt!'s rule): all fingers turn
+together; a link that touches stops the joints that move it — so a touching distal link stops
+its finger, while a touching proximal link lets the breakaway clutch take the distal joint on
+alone; a finger that touches nothing ends at its limit. `GraspSimulator.close` does that with
+collision-free steps (`stops` says why each joint stopped, `breakaway` which clutches broke);
+`evaluate_posture` then reads the contacts and runs the FC test. With the palm 2 mm above the
+top face the proximal links hit the cube's edges first and every clutch breaks away; at 120 mm
+and spread π/2, fingers 1 and 2 pass beside the cube and close until they meet each other.
 """),
     code("""
 simulator = GraspSimulator(scene)  # mu = 1.0 and m = 8, as in the paper's §6.2
 for height, spread in ((0.027, 0.0), (0.09, 0.0), (0.12, np.pi / 2)):
     X = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, height])
     closed = simulator.close(X.GetAsMatrix4(), spread)
-    posture = HandPosture(spread, closed.proximal, closed.distal)
-    grasp = simulator.evaluate_posture(X, posture)
-    print(f"palm {height * 1000:.0f} mm above O, spread {spread:.2f}: stops {closed.finger_stops}, "
-          f"coupled {posture.is_coupled}, {len(grasp.contacts)} contacts, "
+    grasp = simulator.evaluate_posture(X, closed.joints)
+    print(f"palm {height * 1000:.0f} mm above O, spread {spread:.2f}: breakaway {closed.breakaway}, "
+          f"touched {closed.touched}, {len(grasp.contacts)} contacts, "
           f"FC {grasp.force_closure}, Q_LP {grasp.q_lp:.3f}")
 """),
     md("""
@@ -297,7 +315,7 @@ friction cones:
     code("""
 X = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, 0.09])
 closed = simulator.close(X.GetAsMatrix4(), 0.0)
-grasp = simulator.evaluate_posture(X, HandPosture(0.0, closed.proximal, closed.distal))
+grasp = simulator.evaluate_posture(X, closed.joints)
 for c in grasp.contacts:
     print(f"{c.link:16s} p_OC = {np.round(c.p_OC * 1000, 1)} mm, n_OC = {np.round(c.n_OC, 3)}")
 viewer.show_grasp(scene, grasp, mu=simulator.config.mu, edges=simulator.config.edges)
@@ -328,11 +346,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Image, display
 
-from drake_grasp.hand import HandPosture
+from drake_grasp.grasping import GraspSimulator, SimulationConfig
 from drake_grasp.objects import PAPER_TABLE3, load_object
 from drake_grasp.plan import PlanConfig, plan
 from drake_grasp.scene import GraspScene
-from drake_grasp.simulate import GraspSimulator, SimulationConfig
 from drake_grasp.viz import GraspViewer, start_meshcat
 
 {TEST_FLAG}
@@ -377,8 +394,8 @@ point c_1 of the FC test).
     code("""
 grasp = result.best
 print("X_OH [m] =\\n", np.round(grasp.X_OH, 4))
-print(f"spread {grasp.posture.spread:.3f} rad, proximal {np.round(grasp.posture.proximal, 3)}, "
-      f"distal {np.round(grasp.posture.distal_angles, 3)}, finger stops {grasp.finger_stops}")
+print("preshape", grasp.preshape_dict(), "joints [rad]", {j: round(v, 3) for j, v in grasp.joints.items()})
+print("stops", grasp.stops)
 for c in grasp.contacts:
     print(f"{c.link:17s} p_OC = {np.round(c.p_OC * 1000, 1)} mm, n_OC = {np.round(c.n_OC, 3)}")
 print(f"Q_LP = {result.q_lp:.3f}, r_ball = {result.r_ball:.3f}")
@@ -407,7 +424,7 @@ display(Image(filename=str(out / "quality.png")))
 """),
     md("""
 Reload the file and rebuild the grasp: the object from its source and scale, the simulation
-parameters from `params`, the posture from its angles, the palm pose from `X_OH`.
+parameters from `params`, the joints from `joints`, the palm pose from `X_OH`.
 `evaluate_posture` places the hand exactly there and re-runs the contact search and the FC
 test: it must give the same $Q_{LP}$.
 """),
@@ -418,8 +435,7 @@ obj = load_object(data["object"]["source"], scale=data["object"]["scale"])
 fields = {f.name for f in dataclasses.fields(SimulationConfig)}
 config = SimulationConfig(**{k: v for k, v in data["params"].items() if k in fields})
 simulator = GraspSimulator(GraspScene(obj), config)
-again = simulator.evaluate_posture(np.array(saved["X_OH"]),
-                                   HandPosture(saved["spread"], saved["proximal"], saved["distal"]))
+again = simulator.evaluate_posture(np.array(saved["X_OH"]), saved["joints"])
 print(f"Q_LP saved {saved['q_lp']:.6f}, re-evaluated {again.q_lp:.6f}; "
       f"contacts {len(saved['contacts'])} / {len(again.contacts)}")
 assert again.force_closure and np.isclose(again.q_lp, saved["q_lp"], rtol=1e-6)
@@ -547,7 +563,7 @@ smallest signed distance between any hand geometry and any post, from SceneGraph
 """),
     code("""
 scene = result.scene
-scene.set_configuration(grasp.X_OH, grasp.posture)
+scene.set_configuration(grasp.X_OH, grasp.joints)
 env_ids = set(scene.environment_geometry_ids)
 hand_ids = {g for ids in scene.link_geometry_ids.values() for g in ids}
 pairs = scene.query_object().ComputeSignedDistancePairwiseClosestPoints(0.5)
