@@ -40,13 +40,12 @@ sys.path.insert(0, str(ROOT))
 
 from drake_grasp.closure import force_closure  # noqa: E402
 from drake_grasp.contacts import primitive_wrenches  # noqa: E402
-from drake_grasp.hand import HandPosture  # noqa: E402
 from drake_grasp.metrics import r_ball  # noqa: E402
 from drake_grasp.objects import PAPER_TABLE3, SCENES, load_scene  # noqa: E402
 from drake_grasp.patch import PatchConfig, expand_contacts  # noqa: E402
 from drake_grasp.posture import posture_bounds  # noqa: E402
 from drake_grasp.scene import GraspScene  # noqa: E402
-from drake_grasp.simulate import GraspSimulator, SimulationConfig  # noqa: E402
+from drake_grasp.grasping import GraspSimulator, SimulationConfig  # noqa: E402
 
 
 def postures(obj, count: int, seed: int) -> np.ndarray:
@@ -63,7 +62,7 @@ def closings(sim: GraspSimulator, xs) -> list:
     def keep(X_OH, spread):
         closed = original(X_OH, spread)
         if not closed.environment_contact:
-            out.append((np.array(X_OH, dtype=float), HandPosture(spread, closed.proximal, closed.distal),
+            out.append((np.array(X_OH, dtype=float), closed.joints,
                         closed.contacts))
         return closed
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_grasp.hand import PROXIMAL_LIMIT, SPREAD_LIMIT, HandPosture
+from barrett_postures import PROXIMAL_LIMIT, SPREAD_LIMIT, HandPosture  # noqa: E402
 from drake_grasp.objects import load_scene
 from drake_grasp.scene import GraspScene
 

@@ -37,8 +37,8 @@ sys.path.insert(0, str(ROOT))
 from drake_grasp import closure  # noqa: E402
 from drake_grasp.objects import PAPER_TABLE3, SCENES, closest_on_mesh, load_scene  # noqa: E402
 from drake_grasp.posture import posture_bounds  # noqa: E402
+from drake_grasp.grasping import GraspSimulator, SimulationConfig  # noqa: E402
 from drake_grasp.scene import GraspScene  # noqa: E402
-from drake_grasp.simulate import GraspSimulator, SimulationConfig  # noqa: E402
 
 SHARP = np.radians(10.0)  # mesh edges with a dihedral angle above this are "edges"
 EDGE_CLEARANCE = 0.003  # [m] normals are compared only this far from a sharp edge
@@ -47,7 +47,7 @@ EDGE_CLEARANCE = 0.003  # [m] normals are compared only this far from a sharp ed
 def postures(obj, count: int, seed: int) -> np.ndarray:
     lower, upper = posture_bounds(obj.radius)
     rng = np.random.default_rng(seed)
-    return lower + rng.random((count, 7)) * (upper - lower)
+    return lower + rng.random((count, len(lower))) * (upper - lower)
 
 
 class Timed:
@@ -84,7 +84,7 @@ def rate(scene_name: str, count: int, seed: int, config: SimulationConfig) -> di
     # the split, in a second run with the parts timed (the wrappers add ~1 µs per call)
     query = Timed(None)
     lp = Timed(closure.force_closure)
-    real = {"_query_all": sim._query_all, "_query_close": sim._query_close}
+    real = {"query_all": sim.query_all, "query_close": sim.query_close}
     real_lp = closure.force_closure
 
     class Q:  # a QueryObject with its distance query timed
@@ -102,7 +102,7 @@ def rate(scene_name: str, count: int, seed: int, config: SimulationConfig) -> di
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
-    import drake_grasp.simulate as simulate_module
+    import drake_grasp.grasping.algorithm2 as simulate_module
     for name, q in real.items():
         setattr(sim, name, Q(q))
     simulate_module.force_closure = lp
@@ -151,23 +151,10 @@ def sweep(object_name: str, count: int, seed: int, config: SimulationConfig) -> 
     contacts, dist, angle, checked, env_reported, penetration = 0, [], [], 0, 0, []
     samples = {}
     for x in postures(obj, count, seed):
-        grasps = []
-        original = sim._evaluate
-
-        def keep(*args, **kwargs):
-            g = original(*args, **kwargs)
-            grasps.append(g)
-            return g
-
-        sim._evaluate = keep
-        try:
-            sim.run(x)
-        finally:
-            sim._evaluate = original
-        for g in grasps:
+        for g in sim.run(x).grasps:
             env_reported += g.environment_contact
             # hand penetration of the object: signed distances of every link to every piece
-            scene.set_configuration(g.X_OH, g.posture)
+            scene.set_configuration(g.X_OH, g.joints)
             pen = min((p.distance for p in scene.hand_object_signed_distances(0.0)), default=0.0)
             penetration.append(min(pen, 0.0))
             if not g.contacts:
