@@ -32,13 +32,11 @@ couplings:
   - {joint: finger3_distal_joint, follows: finger3_proximal_joint, ratio: 0.3333333333333333,
      offset: 0.7853981633974483, breakaway: true, closed: 1.6231562043547265}
 self_collision:
-  # The URDF approximates the palm by a cylinder and the links by boxes; closed toward the
-  # paper's limit θ_i1 = 0.8π, the boxes dip up to 6 mm into the palm cylinder where the real
-  # links clear the palm (5.5-6.8 mm from it in the open hand). The paper closes each finger to
-  # that limit, so the palm is not checked against the fingers. At spread θ3 = π fingers 1 and
-  # 2 lie alongside finger 3 (the BH8's design); the URDF's knuckle and proximal boxes overlap
-  # there by 2 mm in the open hand, so those cross pairs are not checked either. The distal
-  # links and every other finger-finger pair are.
+  # At spread θ3 = π fingers 1 and 2 lie alongside finger 3 (the BH8's design); the URDF's
+  # knuckle and proximal boxes overlap there by 2 mm in the open hand, so those cross pairs are
+  # not checked. (The simulation also leaves out the palm against each finger's links: the
+  # URDF's boxes dip up to 6 mm into the palm cylinder as a finger closes to the paper's limit
+  # 0.8π, which it finds from the URDF itself; the physics check keeps them.)
   exclude:
     - [finger1_knuckle, finger3_proximal]
     - [finger1_proximal, finger3_knuckle]
@@ -46,9 +44,3 @@ self_collision:
     - [finger2_knuckle, finger3_proximal]
     - [finger2_proximal, finger3_knuckle]
     - [finger2_proximal, finger3_proximal]
-    - [palm, finger1_proximal]
-    - [palm, finger1_distal]
-    - [palm, finger2_proximal]
-    - [palm, finger2_distal]
-    - [palm, finger3_proximal]
-    - [palm, finger3_distal]

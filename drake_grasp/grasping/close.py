@@ -50,6 +50,18 @@ from drake_grasp.grasping.types import ClosedHand
 
 __all__ = ["Closer", "ChainState"]
 
+#: Per hand description (files and their mtimes): the own-chain pairs found apart or overlapping.
+_OWN_PAIRS: dict = {}
+
+
+def _mtime(path) -> float:
+    try:
+        import os
+
+        return os.path.getmtime(path)
+    except OSError:
+        return 0.0
+
 log = logging.getLogger("drake_grasp")
 
 #: [m] a reading below -_PENETRATION after a step means the step overshot (module docstring).
@@ -133,16 +145,43 @@ class Closer:
         self._leader_of = {f.joint: d for d in hand.drives for f in d.followers}
         self._follower = {f.joint: f for d in hand.drives for f in d.followers}
         self.joint_names = hand.joint_names
-        self.never_meet = self._never_meet(sim)
-        engine.never = set(self.never_meet)
+        self.never_meet, self.by_design = self._own_chain_pairs(sim)
+        engine.never = set(self.never_meet) | set(self.by_design)
+        if self.by_design:
+            log.info("hand %r: %d link pairs overlap within their own closing range by design "
+                     "(not checked while closing): %s", hand.desc.name, len(self.by_design),
+                     ", ".join(f"{engine.link_names[engine.link_of[engine.self_pairs[i][0]]]}/"
+                               f"{engine.link_names[engine.link_of[engine.self_pairs[i][1]]]}"
+                               for i in self.by_design))
 
-    def _never_meet(self, sim, cells: int = 24, budget: int = 1200) -> list[int]:
-        """Hand pairs that no closing can bring into contact, whatever the preshape: pairs whose
-        relative pose depends only on the joints of one chain (a finger against its own
-        knuckle, say), at least ``margin`` apart over the chain's whole reachable joint region
-        (every leader from open to closed, every breakaway follower from its coupled value to
-        its closed). The region is sampled on a grid; between grid points a link moves by at
-        most Σ ρ·h/2, which the margin covers. Computed once per hand, in the closing context.
+    def _own_chain_pairs(self, sim) -> tuple[list[int], list[int]]:
+        """(pairs that never meet, pairs that overlap by design), cached per hand description."""
+        desc = self.hand.desc
+        key = (str(desc.yaml_path), str(desc.urdf), _mtime(desc.yaml_path), _mtime(desc.urdf),
+               sim.config.contact_tolerance)
+        names = _OWN_PAIRS.get(key)
+        engine = self.engine
+        index = {(engine.geoms_key(a), engine.geoms_key(b)): i for i, (a, b) in enumerate(engine.self_pairs)}
+        if names is None:
+            never, by_design = self._never_meet(sim)
+            names = ([self._pair_key(i) for i in never], [self._pair_key(i) for i in by_design])
+            _OWN_PAIRS[key] = names
+        return ([index[k] for k in names[0] if k in index], [index[k] for k in names[1] if k in index])
+
+    def _pair_key(self, i: int):
+        a, b = self.engine.self_pairs[i]
+        return self.engine.geoms_key(a), self.engine.geoms_key(b)
+
+    def _never_meet(self, sim, cells: int = 24, budget: int = 1200) -> tuple[list[int], list[int]]:
+        """Hand pairs whose relative pose depends only on the joints of one chain (a finger
+        against its own knuckle, or against the palm), over the chain's whole reachable joint
+        region (every leader from open to closed, every breakaway follower from its coupled
+        value to its closed), sampled on a grid; between grid points a link moves by at most
+        Σ ρ·h/2, which the margin covers. Returns (the pairs at least margin + tolerance apart
+        everywhere: they never meet; the pairs that overlap somewhere in the range: the
+        description's closing range takes them through each other by design — Barrett's boxes
+        dip into its palm cylinder near θ1 = 0.8π —, so they are not checked either, as the
+        paper closes each finger to its limit). Computed in the closing context.
         """
         engine, kin, hand = self.engine, self.kin, self.hand
         if not engine.self_pairs:
@@ -151,41 +190,61 @@ class Closer:
         for c in self.chains:
             for j in c.joints:
                 chain_of[j] = c
-        out = []
+        out, by_design = [], []
         tol = sim.config.contact_tolerance
         base = hand.open_joints(hand.preshape_lower)
         pos = np.zeros(hand.num_positions)
         X = np.eye(4)
         engine_pair = sim.query_close.ComputeSignedDistancePairClosestPoints
         grids = {}
+        gains = hand._gains
         for i, (a, b) in enumerate(engine.self_pairs):
             la, lb = (hand.link_names[engine.link_of[h]] for h in (a, b))
             diff = set(kin.ancestors[la]) ^ set(kin.ancestors[lb])
-            chains = {id(chain_of.get(j)) for j in diff}
-            if not diff or len(chains) != 1 or any(j not in chain_of for j in diff):
+            pre = sorted({c for j in diff if j not in chain_of for c in np.flatnonzero(gains[j])})
+            chains = {id(chain_of[j]) for j in diff if j in chain_of}
+            others = [j for j in diff if j not in chain_of and not gains[j].any()]
+            if not diff or len(chains) != 1 or others or len(pre) > 1:
                 continue
-            chain = chain_of[next(iter(diff))]
-            key = id(chain)
+            chain = chain_of[next(j for j in diff if j in chain_of)]
+            key = (id(chain), tuple(pre))
             if key not in grids:
-                grids[key] = self._region_grid(chain, cells, budget)
+                grids[key] = self._region_grid(chain, cells, budget // (12 if pre else 1))
             configs, margins = grids[key]
             if configs is None:
                 continue
             margin = sum(h_j * max(kin.lever(j, la).max, kin.lever(j, lb).max) for j, h_j in margins.items()
                          if j in diff)
+            bases = [base]
+            if pre:  # one preshape value moves the pair too: a grid over its range
+                c = pre[0]
+                values = np.linspace(hand.preshape_lower[c], hand.preshape_upper[c], 12)
+                bases = []
+                for v in values:
+                    s_ = hand.preshape_lower.copy()
+                    s_[c] = v
+                    bases.append(hand.open_joints(s_))
+                h_s = 0.5 * (values[1] - values[0])
+                margin += sum(h_s * abs(gains[j, c]) * max(kin.lever(j, la).max, kin.lever(j, lb).max)
+                              for j in diff if gains[j, c])
             best = math.inf
-            for qc in configs:
-                q = base.copy()
-                for j, v in qc.items():
-                    q[j] = v
-                hand.positions(X, q, out=pos)
-                sim.set_close(pos)
-                best = min(best, engine_pair(engine.geoms[a], engine.geoms[b]).distance)
-                if best <= margin + tol:
+            for q0 in bases:
+                for qc in configs:
+                    q = q0.copy()
+                    for j, v in qc.items():
+                        q[j] = v
+                    hand.positions(X, q, out=pos)
+                    sim.set_close(pos)
+                    best = min(best, engine_pair(engine.geoms[a], engine.geoms[b]).distance)
+                    if best < -1e-4:
+                        break
+                if best < -1e-4:
                     break
             if best > margin + tol:
                 out.append(i)
-        return out
+            elif best < -1e-4:
+                by_design.append(i)
+        return out, by_design
 
     def _region_grid(self, chain, cells: int, budget: int):
         """Grid configurations {joint: value} over a chain's reachable closing region, and the

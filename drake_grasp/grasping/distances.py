@@ -164,6 +164,11 @@ class DistanceEngine:
         self._pair = None
         self._pose = None
 
+    def geoms_key(self, h: int) -> tuple[str, int]:
+        """(link name, index among the link's geometries) of geometry h: stable across scenes."""
+        k = int(self.link_of[h])
+        return self.link_names[k], self.link_geoms[k].index(h)
+
     # ------------------------------------------------------------------ queries
     def use(self, query) -> None:
         """Queries go to ``query`` (a QueryObject) from now on."""
@@ -394,11 +399,14 @@ class DistanceEngine:
                     env = True
         return out, env
 
-    def self_distances(self) -> list[tuple[str, str, float]]:
-        """(link, link, signed distance [m]) of every checked hand pair at the current poses
-        (exact; for tests and benchmarks)."""
+    def self_distances(self, *, everything: bool = False) -> list[tuple[str, str, float]]:
+        """(link, link, signed distance [m]) of every hand pair the closing checks (not the
+        pairs of :attr:`never`: apart whatever the closing, or overlapping by design), or with
+        ``everything`` of every non-adjacent, non-excluded pair, at the current poses (exact;
+        for tests and benchmarks)."""
         return [(self.link_names[self.link_of[a]], self.link_names[self.link_of[b]],
-                 self._pair(self.geoms[a], self.geoms[b]).distance) for a, b in self.self_pairs]
+                 self._pair(self.geoms[a], self.geoms[b]).distance)
+                for i, (a, b) in enumerate(self.self_pairs) if everything or i not in self.never]
 
     # ------------------------------------------------------------------ the approach
     def approach_bounds(self, z: np.ndarray):
