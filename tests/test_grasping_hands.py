@@ -178,3 +178,18 @@ def test_bad_hand_descriptions_exit_2_with_one_line(tmp_path, capsys):
         assert code == 2 and len(err.splitlines()) == 1 and err.startswith("python -m drake_grasp.plan: error:")
     code = main(["--list-hands"])
     assert code == 0 and capsys.readouterr().out.split() == ["barrett", "gripper", "shadow"]
+
+
+def test_self_collision_off_in_a_fresh_process():
+    """SimulationConfig(self_collision=False) builds without the per-hand pair analysis (a
+    fresh process: nothing cached)."""
+    import subprocess
+    import sys
+
+    code = ("from drake_grasp.objects import load_object; from drake_grasp.scene import GraspScene; "
+            "from drake_grasp.grasping import GraspSimulator, SimulationConfig; "
+            "s = GraspSimulator(GraspScene(load_object('cube')), SimulationConfig(self_collision=False)); "
+            "print(len(s.engine.self_pairs), s.closer.never_meet, s.closer.by_design)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "[]", "[]"]

@@ -159,8 +159,10 @@ class Closer:
         desc = self.hand.desc
         key = (str(desc.yaml_path), str(desc.urdf), _mtime(desc.yaml_path), _mtime(desc.urdf),
                sim.config.contact_tolerance)
-        names = _OWN_PAIRS.get(key)
         engine = self.engine
+        if not engine.self_pairs:  # self-collision off
+            return [], []
+        names = _OWN_PAIRS.get(key)
         index = {(engine.geoms_key(a), engine.geoms_key(b)): i for i, (a, b) in enumerate(engine.self_pairs)}
         if names is None:
             never, by_design = self._never_meet(sim)
@@ -185,7 +187,7 @@ class Closer:
         """
         engine, kin, hand = self.engine, self.kin, self.hand
         if not engine.self_pairs:
-            return []
+            return [], []
         chain_of = {}
         for c in self.chains:
             for j in c.joints:
