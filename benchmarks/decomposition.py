@@ -39,6 +39,21 @@ CAVITIES = {  # a point inside each hollow, in the object frame O, from the gene
             "0.5 * (lo[2] + hi[2])]",
 }
 
+NOTES = """Times are of `decompose_mesh` alone (reading and repairing the mesh is not included: about
+9 s wall for the 300k-face torus under this load). Wall times swing with the shared machine's
+load (5-9 during this run, several engineers' jobs); the CPU column is the one to compare,
+and it is what an idle machine's wall time approaches (CPU ≤ wall in every row: one thread).
+`new` simplifies meshes over 2000 faces by quadric decimation and grows the pieces to cover
+every vertex of the original mesh, which raises the pipe's ratio from 1.193 (pieces of the
+decimated mesh) to 1.231. The issue's 6.5-minute non-watertight airplane was not available;
+`plane_open` (the shipped airplane subdivided, with a 16 mm hole that repair cannot close) is
+the stand-in, and open meshes stay the slowest case: CoACD remeshes them first (resolution 50;
+30 cut the CPU to 15.9 s but remeshes on a grid of ~7 mm instead of ~4 mm for this 210 mm
+part, coarser than its wings, so it was not taken). The
+old setting on the 300k-face torus was stopped at 300 s (the issue measured 285 s and 1.5 GB
+on its 300k-face mesh); the new path peaks at 0.47 GB (mostly trimesh reading the mesh).
+"""
+
 CHILD = r"""
 import json, sys, time, dataclasses
 import numpy as np
@@ -145,7 +160,7 @@ def main(argv=None) -> int:
             "`old`: CoACD on the full mesh (threshold 0.05, ≤ 48 pieces, ≤ 64 vertices, 100 MCTS "
             "iterations; CoACD's own manifold preprocessing for open meshes). `new`: "
             "`DecompositionParams()`.", "",
-            *header, *rows, ""]))
+            *header, *rows, "", NOTES]))
     return 0
 
 

@@ -71,11 +71,12 @@ class DecompositionParams:
     CoACD's cost grows with the faces it cuts and with its tree search, not with the detail
     a grasp simulation needs (contacts are projected back onto the true mesh). So a mesh of
     more than ``max_faces`` faces is first simplified by quadric decimation
-    (fast-simplification, through trimesh), and the search uses 50 iterations per cut
-    instead of 100: together 2.5-4× less CPU time on the shipped objects with the same
-    piece/volume ratios and the mug's, glass's and pipe's cavities still open, and a
-    300k-face mesh costs the decimation (about a second) plus a 2000-face decomposition
-    (``benchmarks/results/decomposition.md``).
+    (fast-simplification, through trimesh) and the pieces are grown back over the original
+    vertices, and the search uses 50 iterations per cut instead of 100. On the shipped meshes
+    over 2000 faces that is 2.8× (pipe) and 3.7× (horse) less CPU time, about the same on
+    the smaller ones; piece/volume ratios stay within 1.01-1.23 and the mug's, glass's and
+    pipe's cavities open; a 300k-face mesh costs the decimation (under a second) plus a
+    2000-face decomposition (``benchmarks/results/decomposition.md``).
 
     Attributes:
         threshold: concavity threshold, relative to the bounding-box diagonal.
