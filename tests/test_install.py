@@ -64,11 +64,16 @@ def test_wheel_installs_and_plans_from_another_directory(tmp_path):
     # would leave build/ and *.egg-info in the clone
     clone = tmp_path / "clone"
     listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-                            cwd=REPO_ROOT, capture_output=True, check=True).stdout.decode()
-    for name in filter(None, listed.split("\0")):
-        if (REPO_ROOT / name).is_file():
-            (clone / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(REPO_ROOT / name, clone / name)
+                            cwd=REPO_ROOT, capture_output=True)
+    if listed.returncode == 0:
+        for name in filter(None, listed.stdout.decode().split("\0")):
+            if (REPO_ROOT / name).is_file():
+                (clone / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(REPO_ROOT / name, clone / name)
+    else:  # not a git checkout (an unpacked archive): everything but the build by-products
+        shutil.copytree(REPO_ROOT, clone, ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
+            ".cache", "out"))
     run(sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, clone)
     (wheel,) = dist.glob("drake_grasp-*.whl")
     run(sys.executable, "-m", "venv", venv)
