@@ -19,7 +19,7 @@ import pytest
 
 from drake_grasp.errors import InputError
 from drake_grasp.validate import PROTOCOLS, get_protocol
-from drake_grasp.validate.protocols import AXES, Protocol
+from drake_grasp.validate.protocols import AXES
 from drake_grasp.validate.result import DirectionResult, ValidationResult
 from drake_grasp.validate.select import select_holding
 

@@ -33,10 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common import MemoryFile
-from pydrake.geometry import (CollisionFilterDeclaration, Convex, GeometrySet, InMemoryMesh, Mesh,
-                              ProximityProperties, RoleAssign)
-from pydrake.geometry import AddContactMaterial
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.geometry import (AddContactMaterial, CollisionFilterDeclaration, Convex, GeometrySet,
+                              InMemoryMesh, Mesh, ProximityProperties, RoleAssign)
+from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction,
