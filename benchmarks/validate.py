@@ -56,7 +56,7 @@ def label(setting) -> str:
 
 def run_task(task) -> list[dict]:
     """One (object, objective, hand): plans every seed, checks every setting."""
-    obj_name, objective, seeds, iterations, hand = task
+    obj_name, objective, seeds, iterations, hand, settings = task
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from drake_grasp.hands.description import load_hand_description
     from drake_grasp.plan import PlanConfig, Planner
@@ -75,7 +75,7 @@ def run_task(task) -> list[dict]:
         candidates = [planned_from_grasp(r.grasp, desc) for r in planned.top]
         row = {"object": obj_name, "objective": objective, "seed": seed, "hand": hand,
                "plan_time_s": planned.time_s, "candidates": len(candidates), "checks": {}}
-        for setting in SETTINGS:
+        for setting in settings:
             if setting not in rigs:
                 proto = resolve_protocol(setting[0], mu=setting[1],
                                          planned_mu=planner.simulation.mu)
@@ -112,9 +112,13 @@ def pct(values) -> str:
     return "—" if not values else f"{100.0 * sum(values) / len(values):.0f} % ({sum(values)}/{len(values)})"
 
 
+def current_commit() -> str:
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                          capture_output=True, text=True).stdout.strip()
+
+
 def report(rows, args, load_before, load_after, wall) -> str:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip()
+    settings, commit = args.settings, args.commit
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
                 if line.startswith("model name")), platform.processor())
     lines = [
@@ -137,7 +141,7 @@ def report(rows, args, load_before, load_after, wall) -> str:
         "| setting | objective | without --validate | with --validate | candidates tried (mean) |",
         "|---|---|---|---|---|",
     ]
-    for setting in SETTINGS:
+    for setting in settings:
         key = label(setting)
         for objective in list(args.objectives) + ["both"]:
             sel = [r for r in rows if objective == "both" or r["objective"] == objective]
@@ -147,6 +151,8 @@ def report(rows, args, load_before, load_after, wall) -> str:
                          f"{pct(c['validated_holds'] for c in checks)} | {tried:.1f} |")
     lines += ["", "## Acceptance (issue 11)", ""]
     for setting, target in ACCEPTANCE.items():
+        if setting not in settings:
+            continue
         key = label(setting)
         for objective in ("q_lp", "both"):
             sel = [r for r in rows if objective == "both" or r["objective"] == objective]
@@ -160,7 +166,7 @@ def report(rows, args, load_before, load_after, wall) -> str:
               "larger by the load; `validate.json` has both).", "",
               "| setting | median CPU [s] | max CPU [s] | median, grasps that hold (all six simulated) [s] | max, same [s] | median wall [s] |",
               "|---|---|---|---|---|---|"]
-    for setting in SETTINGS:
+    for setting in settings:
         key = label(setting)
         walls = [t for r in rows for t in r["checks"][key]["times"]]
         times = [t for r in rows for t in r["checks"][key]["cpu"]]
@@ -202,10 +208,14 @@ def main(argv=None) -> int:
     p.add_argument("--objectives", nargs="+", default=list(OBJECTIVES))
     p.add_argument("--hand", default="barrett")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--acceptance-only", action="store_true",
+                   help="only the two acceptance settings (dexgraspbench μ 0.6, gravity6 μ 0.5)")
     p.add_argument("--out", default=str(RESULTS / "validate.md"))
     args = p.parse_args(argv)
+    args.settings = tuple(ACCEPTANCE) if args.acceptance_only else SETTINGS
     load_before = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    tasks = [(o, obj, args.seeds, args.iterations, args.hand) for o in args.objects
+    args.commit = current_commit()  # the code that runs (taken before the run starts)
+    tasks = [(o, obj, args.seeds, args.iterations, args.hand, args.settings) for o in args.objects
              for obj in args.objectives]
     start = time.perf_counter()
     rows = []

@@ -619,13 +619,17 @@ class RankedGrasp:
     r_ball: float
 
 
-def _collector(config: PlanConfig) -> DiverseCollector:
-    k = config.top
-    if config.validate_protocol is not None:
-        from drake_grasp.validate.select import VALIDATE_CANDIDATES
+def _top_k(config: PlanConfig) -> int:
+    """How many distinct grasps to keep: ``top``, at least K candidates with --validate."""
+    if config.validate_protocol is None:
+        return config.top
+    from drake_grasp.validate.select import VALIDATE_CANDIDATES
 
-        k = max(k, VALIDATE_CANDIDATES)
-    return DiverseCollector(k, config.distinct)
+    return max(config.top, VALIDATE_CANDIDATES)
+
+
+def _collector(config: PlanConfig) -> DiverseCollector:
+    return DiverseCollector(_top_k(config), config.distinct)
 
 
 def _validated(planned: PlanResult) -> PlanResult:
@@ -673,8 +677,10 @@ def chain_seeds(seed: int, n: int) -> list[int]:
 
 def _run_chain(config: PlanConfig) -> dict:
     """A worker process's chain: builds its own scene (Drake objects do not pickle), plans."""
-    result = Planner(dataclasses.replace(config, workers=1, out=None, meshcat=False)).plan(
-        progress=False)
+    # The physics check runs once, in the parent, on the merged candidates.
+    chain = dataclasses.replace(config, workers=1, out=None, meshcat=False, top=_top_k(config),
+                                validate_protocol=None)
+    result = Planner(chain).plan(progress=False)
     return {"best": result.best, "best_x_sp": result.best_x_sp,
             "top": [(r.grasp, r.cost, r.x_sp) for r in result.top],
             "history": result.history, "evaluations": result.evaluations,

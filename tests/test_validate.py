@@ -345,3 +345,16 @@ def test_shadow_hand_rig_builds_and_an_untouched_object_falls(cube):
     joints = shadow.open_joints([p.lower for p in shadow.preshape])
     res = rig.run(PlannedGrasp(palm_below(0.4), joints))
     assert res.score == 0 and all(d.contacts == 0 for d in res.directions)
+
+
+def test_plan_validate_with_two_chains_checks_the_merged_candidates(monkeypatch):
+    import drake_grasp.validate.select as select
+    from drake_grasp.plan import PlanConfig, plan
+
+    calls = []
+    real = select.validate_plan
+    monkeypatch.setattr(select, "validate_plan", lambda *a, **k: calls.append(1) or real(*a, **k))
+    result = plan(PlanConfig(object="cube", iterations=1, seed=0, workers=2,
+                             validate_protocol="push"), progress=False)
+    assert calls == [1]  # once, in this process, on the merged candidates
+    assert len(result.top) >= 2 and result.validation.tried >= 1
