@@ -52,7 +52,9 @@ for x in xs:
     fc += out.fc
     closings += out.closings
 elapsed = time.perf_counter() - start
-print(json.dumps({"tested": tested, "fc": fc, "closings": closings, "time": elapsed}))
+import drake_grasp
+print(json.dumps({"tested": tested, "fc": fc, "closings": closings, "time": elapsed,
+                  "module": drake_grasp.__file__}))
 """
 
 SCENES = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
@@ -69,8 +71,10 @@ def worktree(commit: str) -> Path:
 
 def measure(tree: Path, scene: str, n: int, seed: int, self_collision: bool) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
+    # cwd: the tree itself (python -c puts the working directory first on sys.path)
     out = subprocess.run([sys.executable, "-c", WORKER, scene, str(n), str(seed),
-                          "1" if self_collision else "0"], capture_output=True, text=True, env=env)
+                          "1" if self_collision else "0"], capture_output=True, text=True, env=env,
+                         cwd=str(tree))
     if out.returncode:
         raise RuntimeError(f"{tree} {scene}: {out.stderr.strip().splitlines()[-1]}")
     r = json.loads(out.stdout.strip().splitlines()[-1])

@@ -166,9 +166,10 @@ class GraspSimulator:
         """The approach from X_OH (:func:`drake_grasp.grasping.approach.approach`)."""
         return _approach(self, X_OH, np.atleast_1d(np.asarray(preshape, dtype=float)))
 
-    def close(self, X_OH, preshape):
+    def close(self, X_OH, preshape, *, hand_pairs: bool | None = None):
         """The closing motion at X_OH (:meth:`drake_grasp.grasping.close.Closer.close`)."""
-        return self.closer.close(np.asarray(X_OH, dtype=float), np.atleast_1d(np.asarray(preshape, dtype=float)))
+        return self.closer.close(np.asarray(X_OH, dtype=float),
+                                 np.atleast_1d(np.asarray(preshape, dtype=float)), hand_pairs=hand_pairs)
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, X_OH, joints, preshape, contacts, stops, touched, env_contact) -> SimulatedGrasp:

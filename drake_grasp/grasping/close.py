@@ -237,7 +237,11 @@ class Closer:
                         q[j] = v
                     hand.positions(X, q, out=pos)
                     sim.set_close(pos)
-                    best = min(best, engine_pair(engine.geoms[a], engine.geoms[b]).distance)
+                    try:
+                        d = engine_pair(engine.geoms[a], engine.geoms[b]).distance
+                    except RuntimeError:  # FCL's GJK on overlapping boxes
+                        d = -math.inf
+                    best = min(best, d)
                     if best < -1e-4:
                         break
                 if best < -1e-4:
@@ -349,8 +353,34 @@ class Closer:
         return out
 
     # ------------------------------------------------------------------ the motion
-    def close(self, X_OH: np.ndarray, preshape) -> ClosedHand:
-        """Closes the hand from the open hand at palm pose ``X_OH`` (module docstring).
+    def close(self, X_OH: np.ndarray, preshape, *, hand_pairs: bool | None = None) -> ClosedHand:
+        """Closes the hand (module docstring), checking hand pairs only where they matter.
+
+        The fast path closes without hand–hand pairs, then checks the closed hand: if no
+        checked pair of hand links is within ``contact_tolerance`` there, that is the result;
+        otherwise the closing is redone with every hand pair in the steps (a link that would
+        touch another stops there). The reported hand therefore never has two checked links
+        touching or interpenetrating; what the fast path cannot see is a link passing right
+        through another one and out again within one closing, which the redo would have
+        stopped earlier.
+
+        Args:
+            X_OH: (4, 4) palm pose in O [m]; the open hand there must not penetrate anything.
+            preshape: (k,) preshape values.
+            hand_pairs: True: check hand pairs in every step; False: never; None: as above.
+        """
+        engine = self.engine
+        if not engine.self_pairs or hand_pairs is False:
+            return self._close(X_OH, preshape, False)
+        if hand_pairs:
+            return self._close(X_OH, preshape, True)
+        fast = self._close(X_OH, preshape, False)
+        if not engine.hand_contact(self.sim.config.contact_tolerance):
+            return fast
+        return self._close(X_OH, preshape, True)
+
+    def _close(self, X_OH: np.ndarray, preshape, pairs: bool) -> ClosedHand:
+        """Closes the hand from the open hand at palm pose ``X_OH``, with or without hand pairs.
 
         Args:
             X_OH: (4, 4) palm pose in O [m]; the open hand there must not penetrate anything.
@@ -381,7 +411,8 @@ class Closer:
         engine.sure = sure
         aim = 0.25 * stop_tol
         distance, moved = engine.distance, engine.moved
-        pairs_on = bool(engine.self_pairs)
+        pairs_on = pairs
+        engine.pairs_enabled = pairs
         states = [ChainState(c) for c in self.chains]
         stops: dict[str, str] = {}
         touched: list[str] = []

@@ -121,6 +121,7 @@ class DistanceEngine:
         self._refreshed = np.zeros(G)
         self.sure = 0.0  # set by the closing motion: distances below are always exact
         self.waiting = False  # set when a small distance is a bound through a partner's step
+        self.pairs_enabled = True  # hand partners count in distance()
         # hand pairs
         kin = scene.kinematics
         driven = set()
@@ -154,9 +155,14 @@ class DistanceEngine:
         inspector = scene.query_object().inspector()
         from drake_grasp.hands.shapes import shape_points
 
-        self._points_G = [shape_points(inspector.GetShape(g)) for g in geoms]
+        boxes = []  # per geometry: the centre and half extents (+ padding) of its points' box in G
+        for g in geoms:
+            pts, pad = shape_points(inspector.GetShape(g))
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            boxes.append((0.5 * (lo + hi), 0.5 * (hi - lo) + pad))
+        self._box_G = boxes
         self._slab: dict[int, tuple] = {}  # geometry -> (o_W, a_W, lo, hi) of its link's swept slab
-        self._slab_skip: dict[tuple[int, int], float] = {}  # (h, g) -> moved[g] when found apart
+        self._slab_skip: dict[tuple[int, int], tuple] = {}  # (h, g) -> (moved[g], gap) when apart
         self._pair_off: set[int] = set()
         self.never: set[int] = set()  # pairs no closing can bring together (Closer._never_meet)
         self._open_cache: tuple | None = None
@@ -239,8 +245,13 @@ class DistanceEngine:
                 continue
             if not self._may_meet(a, b, regions):
                 off.add(i)
-            elif self.pair_key[i] < 0.0 and pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP:
-                off.add(i)
+            elif self.pair_key[i] < 0.0:
+                try:
+                    overlap = pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP
+                except RuntimeError:  # FCL's GJK on overlapping boxes
+                    overlap = True
+                if overlap:
+                    off.add(i)
         self._pair_off = off
         self._open_cache = (preshape_key, off, self._slab)
 
@@ -273,7 +284,7 @@ class DistanceEngine:
         ``need``, else a lower bound ≥ ``need`` (module docstring)."""
         best = self._piece_distance(h, need)
         partners = self.pairs_of[h]
-        if partners:
+        if partners and self.pairs_enabled:
             moved, at_set, key, off = self.moved, self.moved_at_set, self.pair_key, self._pair_off
             m_h = moved[h]
             slab = self._slab.get(h)
@@ -286,7 +297,10 @@ class DistanceEngine:
                     continue
                 if slab is not None and self._apart(h, g, slab, m_g):
                     continue
-                k = self._pair(self.geoms[h], self.geoms[g]).distance + at_set[h] + at_set[g]
+                try:
+                    k = self._pair(self.geoms[h], self.geoms[g]).distance + at_set[h] + at_set[g]
+                except RuntimeError:  # FCL's GJK fails on some touching boxes: call it touching
+                    k = at_set[h] + at_set[g]
                 key[i] = k
                 v = k - m_h - m_g  # measured where g was when the plant was written
                 if v < best:
@@ -301,19 +315,42 @@ class DistanceEngine:
     def _apart(self, h: int, g: int, slab, m_g: float) -> bool:
         """Whether g, where it is now, lies outside the slab that h's link sweeps by more than
         half the step tolerance: h's chain then cannot bring h to g however it moves (its
-        joints turn about parallel axes, which keep the coordinate along them); cached while
-        g does not move."""
+        joints turn about parallel axes, which keep the coordinate along them); the answer holds
+        until g has moved by the gap found (its ``moved`` grows by at least that)."""
         skip = self._slab_skip
-        if skip.get((h, g)) == m_g:
+        seen = skip.get((h, g))
+        if seen is not None and m_g - seen[0] < seen[1]:  # g moved less than the gap since
             return True
         o, a, lo, hi = slab
-        pts, pad = self._points_G[g]
-        X = self._pose(self.geoms[g])
-        t = (X.multiply(pts.T).T - o) @ a
-        gap = max(float(t.min()) - pad - hi, lo - float(t.max()) - pad)
-        if gap > 0.25 * self.sure:
-            skip[(h, g)] = m_g
+        c_G, half = self._box_G[g]
+        M = self._pose(self.geoms[g]).GetAsMatrix4()
+        R = M[:3, :3]
+        along = a @ R  # the box's axes projected on the slab's axis
+        t = float(a @ (R @ c_G + M[:3, 3] - o))
+        r = float(np.abs(along) @ half)
+        gap = max(t - r - hi, lo - t - r) - 0.25 * self.sure
+        if gap > 0.0:
+            skip[(h, g)] = (m_g, gap)
             return True
+        return False
+
+    def hand_contact(self, tol: float) -> bool:
+        """Whether two checked hand links (this closing's) are within ``tol`` at the current
+        poses: bounding spheres first, exact distances for the pairs they cannot rule out."""
+        pairs = [i for i in range(len(self.self_pairs)) if i not in self._pair_off]
+        if not pairs:
+            return False
+        c = self.centres(range(len(self.geoms)))
+        a = np.array([self.self_pairs[i][0] for i in pairs])
+        b = np.array([self.self_pairs[i][1] for i in pairs])
+        gaps = np.linalg.norm(c[a] - c[b], axis=1) - self.radius[a] - self.radius[b]
+        pair, geoms = self._pair, self.geoms
+        for k in np.flatnonzero(gaps <= tol).tolist():
+            try:
+                if pair(geoms[a[k]], geoms[b[k]]).distance <= tol:
+                    return True
+            except RuntimeError:  # FCL's GJK on deeply overlapping boxes: in contact anyway
+                return True
         return False
 
     def partner_moved(self, hs, since: np.ndarray) -> float:
@@ -404,8 +441,13 @@ class DistanceEngine:
         pairs of :attr:`never`: apart whatever the closing, or overlapping by design), or with
         ``everything`` of every non-adjacent, non-excluded pair, at the current poses (exact;
         for tests and benchmarks)."""
-        return [(self.link_names[self.link_of[a]], self.link_names[self.link_of[b]],
-                 self._pair(self.geoms[a], self.geoms[b]).distance)
+        def exact(a, b):
+            try:
+                return self._pair(self.geoms[a], self.geoms[b]).distance
+            except RuntimeError:  # FCL's GJK on overlapping boxes: report it as overlapping
+                return -math.inf
+
+        return [(self.link_names[self.link_of[a]], self.link_names[self.link_of[b]], exact(a, b))
                 for i, (a, b) in enumerate(self.self_pairs) if everything or i not in self.never]
 
     # ------------------------------------------------------------------ the approach
