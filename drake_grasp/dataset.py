@@ -301,6 +301,8 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
         else:
             setup = 0.0
         result = planner.plan(plan_config, progress=False)
+        if result.interrupted:  # a stopped search is not this seed's result: never store it
+            raise KeyboardInterrupt
         grasps = [_grasp_record(r, result, seed) for r in result.top]
         validation_s = 0.0
         if config.validate_protocol is not None:
