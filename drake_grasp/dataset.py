@@ -582,7 +582,8 @@ def run(config: DatasetConfig) -> DatasetSummary:
     try:
         if tasks:
             backend = _run_ray if config.ray else _run_pool
-            backend(config, tasks, accept)
+            workers = backend(config, tasks, accept)
+            summary.workers = workers
     finally:
         bars.close()
     summary.wall_s = time.perf_counter() - start
@@ -622,11 +623,13 @@ def _died(seed: int, exc: BaseException) -> dict:
             "rerun to retry", "error_type": type(exc).__name__}
 
 
-def _run_pool(config: DatasetConfig, tasks, accept) -> None:
-    """A local process pool; forkserver (or spawn): Drake must not be forked."""
+def _run_pool(config: DatasetConfig, tasks, accept) -> int:
+    """A local process pool; forkserver (or spawn): Drake must not be forked. Returns the
+    number of workers."""
+    workers = min(config.n_workers, len(tasks))
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     with concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(config.n_workers, len(tasks)),
+            max_workers=workers,
             mp_context=multiprocessing.get_context(method)) as pool:
         futures = {pool.submit(run_task, config, spec, seed): (spec, seed)
                    for spec, seed in tasks}
@@ -644,10 +647,12 @@ def _run_pool(config: DatasetConfig, tasks, accept) -> None:
             for f in futures:
                 f.cancel()
             raise
+    return workers
 
 
-def _run_ray(config: DatasetConfig, tasks, accept) -> None:
-    """Ray tasks, one per (object, seed); a local Ray unless ``ray_address`` is given."""
+def _run_ray(config: DatasetConfig, tasks, accept) -> int:
+    """Ray tasks, one per (object, seed); a local Ray unless ``ray_address`` is given.
+    Returns the cluster's CPU count (the workers)."""
     try:
         import ray
     except ImportError:
@@ -663,6 +668,7 @@ def _run_ray(config: DatasetConfig, tasks, accept) -> None:
         ray.init(log_to_driver=False, runtime_env={"env_vars": env}, **kwargs)
         started = True
     try:
+        workers = int(ray.cluster_resources().get("CPU", config.n_workers))
         remote = ray.remote(num_cpus=1)(run_task)
         refs = {remote.remote(config, spec, seed): (spec, seed) for spec, seed in tasks}
         waiting = list(refs)
@@ -675,6 +681,7 @@ def _run_ray(config: DatasetConfig, tasks, accept) -> None:
                 except ray.exceptions.RayError as exc:  # the worker or its node died
                     part = _died(seed, exc)
                 accept(spec, part)
+        return workers
     finally:
         if started:
             ray.shutdown()
