@@ -65,11 +65,14 @@ Lines 2..: one grasp each (``"kind": "grasp"``), best first:
   X_FH            4×4 palm pose (frame H, docs/hands.md) in the mesh file's frame F [m]
   X_OH            the same in the object's centre-of-mass frame O (X_FH = [I p_FO] X_OH)
   x_sp            the starting posture that produced it (eq. 20)
-  joints          {joint name: position} of the closed hand [rad] (the grasp)
+  joints          {joint name: position} of the closed hand [rad or m] (the grasp), every
+                  movable joint of the hand (docs/hands.md)
+  preshape        {preshape name: value} the search set before closing (Barrett: spread)
   pregrasp_joints {joint name: position}: the open hand at the same palm pose, where the
-                  simulated closing started
-  squeeze_joints  {joint name: position}: every closing joint ``squeeze`` rad further toward
-                  closed (couplings applied, limits clipped): the target that presses
+                  simulated closing started (closing joints at "open", couplings applied)
+  squeeze_joints  {joint name: position}: every closing joint moved further toward closed by
+                  ``settings.squeeze`` (0.1 rad revolute, 5 mm prismatic; couplings follow by
+                  their ratio, limits clipped): the target that presses
   contacts        [{"point" [m] in F, "normal" inward unit, "link"}]
   q_lp, r_ball    the FC LP's Q_LP (lower is better) and the Ferrari–Canny radius
   force_closure   true (every grasp in the file is FC)
@@ -120,8 +123,6 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 PARTIAL_DIR = ".partial"
 SUMMARY_JSON = "summary.json"
 DEXGRASPBENCH_DIR = "dexgraspbench"
-#: [rad] squeeze_joints: the closing joints this much beyond the grasp.
-SQUEEZE = 0.1
 _HAS_HAND = "hand" in {f.name for f in dataclasses.fields(PlanConfig)}
 
 
@@ -203,7 +204,7 @@ class DatasetConfig:
                 "seeds": [int(s) for s in self.seeds], "iterations": self.iterations,
                 "objective": self.objective, "mu": self.mu, "edges": self.edges,
                 "scale": float(self.scale), "distinct": self.distinct.to_dict(),
-                "squeeze": SQUEEZE, "hand": self.hand, "validate": self.validate_protocol}
+                "squeeze": dict(SQUEEZE), "hand": self.hand, "validate": self.validate_protocol}
 
     @property
     def n_workers(self) -> int:
@@ -279,6 +280,7 @@ def read_object_file(path) -> tuple[dict, list[dict]]:
 # ------------------------------------------------------------------ one task: (object, seed)
 
 _PLANNER: dict = {}  # per worker process: the last object's Planner (warm scene)
+_HANDS: dict = {}  # per worker process: hand descriptions
 
 
 def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
@@ -303,7 +305,8 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
         result = planner.plan(plan_config, progress=False)
         if result.interrupted:  # a stopped search is not this seed's result: never store it
             raise KeyboardInterrupt
-        grasps = [_grasp_record(r, result, seed) for r in result.top]
+        desc = _hand_description(config)
+        grasps = [_grasp_record(r, result, seed, desc) for r in result.top]
         validation_s = 0.0
         if config.validate_protocol is not None:
             t = time.perf_counter()
@@ -335,7 +338,6 @@ def run_task(config: DatasetConfig, spec: ObjectSpec, seed: int) -> dict:
 def _validate(config: DatasetConfig, planner, top) -> list[dict]:
     """The physics verdict of each grasp (drake_grasp.validate), without its timings (the
     file must not depend on the machine; validation time goes to the summary)."""
-    from drake_grasp.hands.description import load_hand_description
     from drake_grasp.validate.cli import resolve_protocol
     from drake_grasp.validate.inputs import planned_from_grasp
     from drake_grasp.validate.physics import ShakeRig
@@ -344,7 +346,7 @@ def _validate(config: DatasetConfig, planner, top) -> list[dict]:
     rig = _PLANNER.get(key)
     if rig is None:
         protocol = resolve_protocol(config.validate_protocol, planned_mu=planner.simulation.mu)
-        desc = load_hand_description(config.hand or "barrett")
+        desc = _hand_description(config)
         rig = _PLANNER[key] = ShakeRig(desc, planner.object, protocol)
     out = []
     for ranked in top:
@@ -356,14 +358,27 @@ def _validate(config: DatasetConfig, planner, top) -> list[dict]:
     return out
 
 
-def _grasp_record(ranked, result, seed: int) -> dict:
+def _hand_description(config: DatasetConfig):
+    """The hand's description (docs/hands.md), loaded once per worker process."""
+    from drake_grasp.hands.description import load_hand_description
+
+    key = ("hand", config.hand)
+    if key not in _HANDS:
+        _HANDS[key] = load_hand_description(config.hand or "barrett")
+    return _HANDS[key]
+
+
+def _grasp_record(ranked, result, seed: int, desc) -> dict:
     p_FO = np.asarray(result.object.p_FO, dtype=float)
     g = grasp_to_json(ranked.grasp, p_FO, ranked.x_sp)
-    joints = joints_by_name(ranked.grasp)
+    joints = g["joints"]
+    opened = getattr(ranked.grasp, "open_joints", None)  # where the simulated closing began
     return {"kind": "grasp", "seed": int(seed), "cost": float(ranked.cost),
             "X_FH": g["X_FH"], "X_OH": g["X_OH"], "x_sp": g["x_sp"], "joints": joints,
-            "pregrasp_joints": pregrasp_joints(ranked.grasp),
-            "squeeze_joints": squeeze_joints(ranked.grasp, SQUEEZE),
+            "preshape": g["preshape"],
+            "pregrasp_joints": ({str(k): float(v) for k, v in opened.items()} if opened
+                                else pregrasp_joints(joints, desc)),
+            "squeeze_joints": squeeze_joints(joints, desc),
             "contacts": g["contacts"], "q_lp": finite_or_none(ranked.q_lp),
             "r_ball": finite_or_none(ranked.r_ball), "force_closure": bool(g["force_closure"]),
             "validation": None}
@@ -377,24 +392,43 @@ def joints_by_name(grasp) -> dict[str, float]:
     return {str(k): float(v) for k, v in grasp.joints.items()}
 
 
-def pregrasp_joints(grasp) -> dict[str, float]:
-    """The open hand the grasp closed from (its preshape, closing joints open, couplings)."""
-    return {str(k): float(v) for k, v in grasp.open_joints.items()}
+#: How far squeeze_joints moves each closing joint beyond the grasp, toward ``closed``:
+#: [rad] for a revolute joint, [m] for a prismatic one.
+SQUEEZE = {"revolute": 0.1, "prismatic": 0.005}
 
 
-def squeeze_joints(grasp, delta: float) -> dict[str, float]:
-    """Every closing joint ``delta`` further toward closed, each coupled joint by its ratio
-    times that, clipped to the joint limits (the hand's description, docs/hands.md)."""
-    desc = grasp.hand
-    q = joints_by_name(grasp)
+def pregrasp_joints(joints: dict[str, float], desc) -> dict[str, float]:
+    """The open hand at the grasp's preshape: every closing joint at ``open``, the coupled
+    joints following their leader (docs/hands.md), the other joints as in the grasp."""
+    out = dict(joints)
     for c in desc.closing:
-        lo, hi = desc.joint_limits[c.joint]
-        q[c.joint] = float(np.clip(q[c.joint] + c.direction * delta, lo, hi))
-    for cp in desc.couplings:
-        lo, hi = desc.joint_limits[cp.joint]
-        lead = desc.closing_spec(cp.follows)
-        q[cp.joint] = float(np.clip(q[cp.joint] + cp.ratio * lead.direction * delta, lo, hi))
-    return q
+        out[c.joint] = float(c.open)
+    for k in desc.couplings:
+        out[k.joint] = float(k.ratio * out[k.follows] + k.offset)
+    return out
+
+
+def squeeze_joints(joints: dict[str, float], desc) -> dict[str, float]:
+    """The grasp pressed further: every closing joint moved by :data:`SQUEEZE` toward its
+    ``closed`` value (not past it), each coupled joint by its ratio times its leader's move,
+    inside its limits (a breakaway follower also not past its own ``closed``)."""
+    out, moved = dict(joints), {}
+    for c in desc.closing:
+        lo, hi = sorted((float(c.open), float(c.closed)))
+        step = SQUEEZE.get(desc.joint_types.get(c.joint, "revolute"), SQUEEZE["revolute"])
+        target = joints[c.joint] + math.copysign(step, c.closed - c.open)
+        out[c.joint] = float(min(max(target, lo), hi))
+        moved[c.joint] = out[c.joint] - joints[c.joint]
+    closing_sign = {c.joint: math.copysign(1.0, c.closed - c.open) for c in desc.closing}
+    for k in desc.couplings:
+        lo, hi = desc.joint_limits[k.joint]
+        if k.breakaway and math.isfinite(k.closed):
+            if k.ratio * closing_sign[k.follows] > 0:
+                hi = min(hi, k.closed)
+            else:
+                lo = max(lo, k.closed)
+        out[k.joint] = float(min(max(joints[k.joint] + k.ratio * moved[k.follows], lo), hi))
+    return out
 
 
 # ------------------------------------------------------------------ merging an object's seeds

@@ -80,8 +80,14 @@ def test_pool_writes_ranked_distinct_grasps_and_records_the_bad_mesh(reference, 
             assert all(abs(v) < 1e-12 for k, v in g["pregrasp_joints"].items() if "proximal" in k)
             for k, v in g["joints"].items():
                 if "proximal" in k:
-                    assert g["squeeze_joints"][k] == pytest.approx(min(v + dataset.SQUEEZE,
-                                                                       0.8 * np.pi))
+                    assert g["squeeze_joints"][k] == pytest.approx(
+                        min(v + dataset.SQUEEZE["revolute"], 0.8 * np.pi))
+                if "distal" in k:  # follows its proximal joint by 1/3 (eq. 23)
+                    step = g["squeeze_joints"][k.replace("distal", "proximal")] - \
+                        g["joints"][k.replace("distal", "proximal")]
+                    assert g["squeeze_joints"][k] == pytest.approx(
+                        min(v + step / 3, np.pi / 4 + 0.8 * np.pi / 3))
+                    assert g["pregrasp_joints"][k] == pytest.approx(np.pi / 4)
 
 
 def test_ray_matches_the_process_pool_byte_for_byte(reference, objects, ray_cluster, tmp_path):
@@ -164,3 +170,20 @@ def test_validate_records_the_physics_verdict_of_every_grasp(tmp_path, capsys):
     assert "hold in physics" in capsys.readouterr().out
     assert dataset.main(["--objects", "cube", "--out", str(tmp_path), "--validate",
                          "nonsense"]) == 2
+
+
+def test_pregrasp_and_squeeze_of_a_prismatic_gripper():
+    from drake_grasp.hands import load_hand_description
+
+    desc = load_hand_description("gripper")
+    closing = {c.joint: c for c in desc.closing}
+    joints = {j: 0.5 * (closing[j].open + closing[j].closed) if j in closing else 0.0
+              for j in desc.joint_names}
+    pre = dataset.pregrasp_joints(joints, desc)
+    squeeze = dataset.squeeze_joints(joints, desc)
+    for j, c in closing.items():
+        assert pre[j] == c.open
+        assert abs(squeeze[j] - joints[j]) == pytest.approx(dataset.SQUEEZE["prismatic"])
+        assert (squeeze[j] - joints[j]) * (c.closed - c.open) > 0  # toward closed
+        near_closed = dict(joints, **{j: c.closed})
+        assert dataset.squeeze_joints(near_closed, desc)[j] == c.closed  # never past closed
