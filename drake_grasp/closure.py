@@ -59,6 +59,7 @@ import math
 import time
 
 import numpy as np
+import scipy.sparse
 from pydrake.solvers import (
     Binding,
     ClarabelSolver,
@@ -502,7 +503,9 @@ class ForceClosureLP:
             if solver == "clarabel":
                 # x >= 0 as one linear constraint: Drake gives Clarabel one nonnegative cone of size
                 # n*m instead of n*m cones of size 1 (one per bounded variable): ~5 us less per solve.
-                self.prog.AddLinearConstraint(np.eye(size), np.zeros(size), np.full(size, np.inf), self.x)
+                # Sparse, so that the program does not hold a dense (n*m)² identity.
+                self.prog.AddLinearConstraint(scipy.sparse.identity(size, format="csc"), np.zeros(size),
+                                              np.full(size, np.inf), self.x)
             else:  # Clp takes bounds as column bounds, cheaper than rows
                 self.prog.AddBoundingBoxConstraint(np.zeros(size), np.full(size, np.inf), self.x)
             self._cost = self.prog.AddLinearCost(np.ones(size), 0.0, self.x).evaluator()
