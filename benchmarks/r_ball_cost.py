@@ -167,7 +167,19 @@ def main() -> None:
             cells.append(f"{calls} ({100 * (1 - calls / r['fc']):.0f} % avoided), {seconds:.2f}, "
                          f"{(r['base_s'] + seconds) / r['base_s']:.2f}×")
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Median ratio: " + ", ".join(f"{s} {np.median(ratios[s]):.2f}×" for s in strategies) + "."]
+    lines += ["", "Median ratio: " + ", ".join(f"{s} {np.median(ratios[s]):.2f}×" for s in strategies) + ".",
+              "",
+              "Reading it:",
+              "",
+              "- \"bound = r_ball\": the share of FC grasps whose `r_ball_upper_bound` equals qhull's r_ball (1e-7).",
+              "- Per run is exact-preserving (the annealer sees the same costs, the same grasps come out seed",
+              "  for seed); it still runs qhull about once per SA evaluation that has an FC grasp.",
+              "- The Metropolis threshold needs the annealer to draw its uniform number before the evaluation and",
+              "  pass r_cur + K·T·ln u down (same chain, another random stream); the figures are an estimate on",
+              "  the recorded evaluations (`replay`).",
+              "- Running best prunes the most but leaves the annealer without an exact cost for runs it rules out.",
+              "- The Q_LP plan and \"search w/o r_ball\" differ because the two objectives walk to different",
+              "  postures (a different number of closings and tested grasps), not because of r_ball."]
     text = "\n".join(lines) + "\n"
     print(text)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
