@@ -59,6 +59,11 @@ def median_time(fn, budget_s: float, max_reps: int, min_reps: int = 3) -> float:
     return float(np.median(times))
 
 
+def _load() -> list[str]:
+    path = Path("/proc/loadavg")
+    return path.read_text().split()[:3] if path.exists() else ["?"] * 3
+
+
 def us(seconds: float) -> str:
     return f"{seconds * 1e6:.0f}"
 
@@ -287,6 +292,8 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="short time budgets (a smoke run)")
     parser.add_argument("--hot-only", action="store_true", help="only the hot-path table (printed, not written)")
     args = parser.parse_args()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    start_load = " ".join(_load())
     budget, reps = (0.05, 20) if args.quick else (0.4, 400)
     hot_rounds, hot_reps = (2, 100) if args.quick else (10, 300)
     liu_p, liu_n, _ = load("liu_grasp.json")
@@ -337,7 +344,8 @@ def main() -> None:
         "# FC-test timings (paper Fig. 5) and Table 1",
         "",
         f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
-        f"run {time.strftime('%Y-%m-%d %H:%M')}; medians of repeated runs, programs built once.",
+        f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')}, load average {start_load} at the start, "
+        f"{' '.join(_load())} at the end; medians of repeated runs, programs built once.",
         "The machine is shared (2 cores), so absolute figures are noisy; ratios are more stable.",
         "paper = condition (16) + LP (14)-(15) (`ForceClosureLP.solve`); ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
