@@ -22,7 +22,7 @@ from nbformat.v4 import new_code_cell
 REPO_ROOT = pathlib.Path(__file__).resolve().parent.parent  # the clone (tests run from it)
 TUTORIALS = REPO_ROOT / "tutorials"
 EXPECTED = ["01_force_closure.ipynb", "02_barrett_hand.ipynb", "03_plan_a_grasp.ipynb",
-            "04_your_own_mesh.ipynb"]
+            "04_your_own_mesh.ipynb", "05_your_own_hand.ipynb"]
 
 
 def _generator():

@@ -593,11 +593,219 @@ tmp.cleanup()
 """),
 ]
 
+# --------------------------------------------------------------------------------------------
+YOUR_OWN_HAND = [
+    md("""
+# 5. Your own hand: a URDF and a YAML file, no code change
+
+**You will learn** to describe a hand you made (or downloaded) so that the planner, the
+viewer and the physics check use it: write its URDF, write the small YAML file of
+`docs/hands.md` (palm frame, approach direction, fingers, closing joints), let the loader check
+it, plan a grasp with it and look at the result.
+
+**Paper:** §5.1 says the method "can easily be adapted to other hands"; this is how. The
+simulation of Algorithm 2 reads everything hand-specific from the description: the starting
+posture x_sp gets the hand's preshape values in place of Barrett's spread θ3, the approach goes
+along the approach direction, and each closing joint moves at its speed until a link it moves
+touches something (GraspIt!'s rule).
+"""),
+    code(f"""
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from drake_grasp import InputError
+from drake_grasp.hands import load_hand_description, shipped_hands
+from drake_grasp.plan import PlanConfig, plan
+from drake_grasp.viz import GraspViewer, start_meshcat
+
+{TEST_FLAG}
+ITERATIONS = 5 if TEST else 40
+SEED = 0
+tmp = tempfile.TemporaryDirectory(prefix="drake_grasp_claw_")  # removed in the last cell
+work = Path(tmp.name)
+print("shipped hands:", shipped_hands())
+"""),
+    md("""
+The shipped hands are descriptions like the one you will write. The parallel gripper has no
+preshape and two prismatic closing joints; the Barrett hand has one preshape value (the
+spread) and distal joints coupled to the proximal ones with the breakaway clutch.
+"""),
+    code("""
+for name in shipped_hands():
+    d = load_hand_description(name)
+    print(f"{name:8s} {len(d.joint_names):2d} joints, fingers {list(d.fingers)}, "
+          f"preshape {list(d.preshape_names)}, closing {[c.joint for c in d.closing][:4]}"
+          f"{' ...' if len(d.closing) > 4 else ''}, couplings {len(d.couplings)}")
+"""),
+    md("""
+**The URDF.** A two-finger claw: a palm box and two fingers on revolute joints 100 mm apart,
+each a 90 mm box. The palm frame H is the base link's frame: its origin on the palm face,
++z pointing out between the fingers. Joint limits live here, and only here.
+"""),
+    code("""
+URDF = \'\'\'<?xml version="1.0"?>
+<robot name="claw">
+  <link name="base">
+    <inertial><mass value="0.5"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 -0.02"/><geometry><box size="0.12 0.04 0.04"/></geometry></visual>
+    <collision><origin xyz="0 0 -0.02"/><geometry><box size="0.12 0.04 0.04"/></geometry></collision>
+  </link>
+  <link name="left">
+    <inertial><origin xyz="0 0 0.045"/><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 FINGER_MID"/><geometry><box size="0.012 0.02 FINGER"/></geometry></visual>
+    <collision><origin xyz="0 0 FINGER_MID"/><geometry><box size="0.012 0.02 FINGER"/></geometry></collision>
+  </link>
+  <link name="right">
+    <inertial><origin xyz="0 0 0.045"/><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 FINGER_MID"/><geometry><box size="0.012 0.02 FINGER"/></geometry></visual>
+    <collision><origin xyz="0 0 FINGER_MID"/><geometry><box size="0.012 0.02 FINGER"/></geometry></collision>
+  </link>
+  <joint name="left_joint" type="revolute">
+    <parent link="base"/><child link="left"/><origin xyz="-0.05 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-0.6" upper="0.8" effort="2" velocity="2"/>
+  </joint>
+  <joint name="right_joint" type="revolute">
+    <parent link="base"/><child link="right"/><origin xyz="0.05 0 0"/><axis xyz="0 -1 0"/>
+    <limit lower="-0.6" upper="0.8" effort="2" velocity="2"/>
+  </joint>
+</robot>
+\'\'\'
+
+
+def write_urdf(finger_length, effort=2.0):  # [m], [N·m]
+    text = URDF.replace("FINGER_MID", f"{finger_length / 2:g}").replace("FINGER", f"{finger_length:g}")
+    (work / "claw.urdf").write_text(text.replace('effort="2"', f'effort="{effort:g}"'))
+
+
+write_urdf(0.09)
+"""),
+    md("""
+**The YAML.** Which link is the palm (and which frame is H), the approach direction in H, the
+fingers' links, and the joints that close the hand: both fingers from −0.6 rad (open, splayed
+out) toward 0.8 rad at the same speed. Nothing else is needed: no preshape, no couplings.
+"""),
+    code("""
+description = {
+    "format": "drake_grasp.hand/1",
+    "name": "claw",
+    "urdf": "claw.urdf",  # relative to the YAML file
+    "palm": {"body": "base", "frame": "base", "approach": [0, 0, 1]},
+    "fingers": {"left": ["left"], "right": ["right"]},
+    "closing": [{"joint": "left_joint", "open": -0.6, "closed": 0.8, "speed": 1.0},
+                {"joint": "right_joint", "open": -0.6, "closed": 0.8, "speed": 1.0}],
+}
+hand_yaml = work / "claw.yaml"
+hand_yaml.write_text(yaml.safe_dump(description, sort_keys=False))
+print(hand_yaml.read_text())
+"""),
+    md("""
+The loader checks every name and number against the URDF before anything is simulated. A
+closed position beyond the URDF's limit, a misspelt key or a joint that does not exist is one
+line that names the field and the fix (on the command line: exit code 2).
+"""),
+    code("""
+for field, value in [("closed", 1.2), ("jont", "left_joint")]:
+    bad = json.loads(json.dumps(description))
+    bad["closing"][0][field] = value
+    (work / "bad.yaml").write_text(yaml.safe_dump(bad))
+    try:
+        load_hand_description(work / "bad.yaml")
+    except InputError as error:
+        print("InputError:", str(error).replace(str(work), "<tmp>"))
+
+claw = load_hand_description(hand_yaml)
+print("joints:", claw.joint_names, "limits:", claw.joint_limits)
+print("open hand:", claw.open_joints())
+"""),
+    md("""
+**Plan** with it, exactly as with a shipped hand: `PlanConfig(hand=<yaml path>)`, or on the
+command line `python -m drake_grasp.plan --hand claw.yaml --object cylinder`. result.json
+names the hand and gives every joint's position by name.
+"""),
+    code("""
+out = work / "out"
+result = plan(PlanConfig(object="cylinder", hand=str(hand_yaml), iterations=ITERATIONS,
+                         seed=SEED, out=str(out)))
+print(result.summary())
+saved = json.loads((out / "result.json").read_text())
+print("hand:", saved["hand"]["name"], "| palm frame:", saved["hand"]["palm_frame"])
+if saved["best"] is None:
+    raise RuntimeError("no force-closure grasp: raise ITERATIONS or try another SEED")
+print("joints [rad]:", {k: round(v, 4) for k, v in saved["best"]["joints"].items()})
+print("contacts on links:", [c["link"] for c in saved["best"]["contacts"]])
+"""),
+    md("""
+**Change the hand, not the code.** Make the fingers 30 mm longer in the URDF and plan again
+with the same seed: the longer finger links close on the cylinder elsewhere, so the contacts
+move.
+"""),
+    code("""
+best = result.best
+before = {c.link: np.round(c.p_OC, 4) for c in best.contacts}
+write_urdf(0.12)
+longer = plan(PlanConfig(object="cylinder", hand=str(hand_yaml), iterations=ITERATIONS, seed=SEED))
+print(longer.summary())
+if longer.best is not None:
+    after = {c.link: np.round(c.p_OC, 4) for c in longer.best.contacts}
+    print("contacts with 90 mm fingers: ", before)
+    print("contacts with 120 mm fingers:", after)
+"""),
+    md("""
+**Look at it** in Meshcat (on localhost): the viewer draws the hand's own visual geometry from
+the URDF, the contacts, inward normals and friction cones.
+"""),
+    code("""
+meshcat = start_meshcat()
+print("Meshcat:", meshcat.web_url())
+viewer = GraspViewer(meshcat)
+viewer.show_object(result.object)
+viewer.show_grasp(result.scene, result.best, mu=result.simulation.mu, edges=result.simulation.edges)
+"""),
+    md("""
+**Does it hold in physics?** The same description drives the physics check (a discrete SAP
+plant with PD drives within the URDF's effort limits; protocols in `docs/validate.md`):
+`python -m drake_grasp.validate out/result.json --protocol dexgraspbench`.
+"""),
+    code("""
+from drake_grasp.validate.cli import validate_result
+
+verdict, _ = validate_result(out / "result.json", "dexgraspbench")
+print(verdict.summary())
+for d in verdict.directions:
+    print(f"  {d.direction:4s} moved {d.displacement * 1000:6.1f} mm, turned "
+          f"{np.degrees(d.rotation):5.1f} deg, {'pass' if d.passed else 'fail'}")
+"""),
+    md("""
+The joints squeeze with at most the URDF's `effort` (2 N·m here: about 20 N at the fingertip),
+so a grasp that is force-closed on paper can still slip. `plan --validate` checks the 10 best
+distinct force-closure candidates and returns the best one that holds; give the claw stronger
+drives in its URDF and ask again.
+"""),
+    code("""
+write_urdf(0.12, effort=10.0)
+checked = plan(PlanConfig(object="cylinder", hand=str(hand_yaml), iterations=ITERATIONS,
+                          seed=SEED, validate_protocol="dexgraspbench"))
+print(checked.summary())
+"""),
+    md("""
+The files were written to a temporary folder; remove it.
+"""),
+    code("""
+tmp.cleanup()
+"""),
+]
+
 NOTEBOOKS = {
     "01_force_closure.ipynb": FORCE_CLOSURE,
     "02_barrett_hand.ipynb": BARRETT_HAND,
     "03_plan_a_grasp.ipynb": PLAN_A_GRASP,
     "04_your_own_mesh.ipynb": YOUR_OWN_MESH,
+    "05_your_own_hand.ipynb": YOUR_OWN_HAND,
 }
 
 
