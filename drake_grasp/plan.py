@@ -398,10 +398,11 @@ class _Search:
     """The SA cost: simulates a posture, counts grasps, keeps the best, shows every FC grasp."""
 
     def __init__(self, simulator, quality, per_iteration: int, on_step: OnStep | None,
-                 on_grasp: OnGrasp | None = None):
+                 on_grasp: OnGrasp | None = None, on_best: OnGrasp | None = None):
         self.simulator, self.quality = simulator, quality
         self.setting = WrenchSetting(simulator.config.mu, simulator.config.edges, simulator.radius)
         self.per_iteration, self.on_step, self.on_grasp = per_iteration, on_step, on_grasp
+        self.on_best = on_best  # like on_grasp, with each posture's best FC grasp only
         self.tested = self.fc = self.evaluations = 0
         self.best, self.best_x, self.best_cost = None, None, math.inf
 
@@ -422,6 +423,8 @@ class _Search:
                 if math.isfinite(cost):
                     self.on_grasp(grasp, cost, x_sp)
         best, cost = self.quality.best(outcome.grasps, self.setting)
+        if self.on_best is not None and best is not None:
+            self.on_best(best, cost, x_sp)
         if cost < self.best_cost:
             self.best, self.best_x, self.best_cost = best, x_sp.copy(), cost
         if self.on_step is not None:
@@ -523,10 +526,15 @@ class Planner:
             recorder = viewer.recorder(scene)
         steps = [s for s in (on_step, recorder) if s is not None]
         collector = _collector(config)
-        grasp_hooks = [h for h in (on_grasp, collector) if h is not None]
+        # The top 1 is the search's best (the least cost, first on ties, in both): only each
+        # posture's best FC grasp can be it, so the collector needs no other grasp's cost (with
+        # the r_ball objective, most FC grasps then never need their exact r_ball).
+        best_only = on_grasp is None and collector.k == 1
+        grasp_hooks = [h for h in (on_grasp, None if best_only else collector) if h is not None]
         search = _Search(self.simulator, config.quality, params.evaluations_per_iteration,
                          (lambda *a: [s(*a) for s in steps]) if steps else None,
-                         (lambda *a: [h(*a) for h in grasp_hooks]) if grasp_hooks else None)
+                         (lambda *a: [h(*a) for h in grasp_hooks]) if grasp_hooks else None,
+                         collector if best_only else None)
         hand = scene.hand
         lower, upper = posture_bounds(obj.radius, hand.preshape_lower, hand.preshape_upper)
         log.info("planning on %r (r = %.4f m), seed %d, %d iterations", obj.name, obj.radius,

@@ -83,33 +83,45 @@ class QLP(Quality):
         return float(grasp.q_lp)
 
 
-def r_ball_of(grasp, setting: WrenchSetting) -> float:
-    """The Ferrari–Canny r_ball of a grasp's contacts (about O, torques / r), cached on it."""
-    if getattr(grasp, "r_ball", None) is not None:
-        return float(grasp.r_ball)
+def _wrenches(grasp, setting: WrenchSetting) -> np.ndarray:
+    """(n·m, 6) primitive wrenches of a grasp's contacts (about O, torques / r)."""
     from drake_grasp.contacts import primitive_wrenches
-    from drake_grasp.metrics import r_ball
 
     points = np.array([c.p_OC for c in grasp.contacts], dtype=float).reshape(-1, 3)
     normals = np.array([c.n_OC for c in grasp.contacts], dtype=float).reshape(-1, 3)
-    if len(points) == 0:
-        return 0.0
-    w = primitive_wrenches(points, normals, setting.mu, setting.edges, center=np.zeros(3),
-                           radius=setting.radius, validate=False)
-    value = float(r_ball(w))
+    return primitive_wrenches(points, normals, setting.mu, setting.edges, center=np.zeros(3),
+                              radius=setting.radius, validate=False)
+
+
+def _cache(grasp, value: float) -> None:
     try:
         grasp.r_ball = value
     except AttributeError:  # a frozen stand-in: no cache
         pass
+
+
+def r_ball_of(grasp, setting: WrenchSetting) -> float:
+    """The Ferrari–Canny r_ball of a grasp's contacts (about O, torques / r), cached on it."""
+    if getattr(grasp, "r_ball", None) is not None:
+        return float(grasp.r_ball)
+    from drake_grasp.metrics import r_ball
+
+    if len(grasp.contacts) == 0:
+        return 0.0
+    value = float(r_ball(_wrenches(grasp, setting)))
+    _cache(grasp, value)
     return value
 
 
 class RBall(Quality):
     """The Ferrari–Canny radius r_ball of the primitive wrenches: higher is better.
 
-    :meth:`best` computes it only for FC grasps and, when ``drake_grasp.metrics`` offers an
-    exact upper bound (``r_ball_upper_bound``), skips the grasps whose bound cannot beat the
-    best so far: the best is the same, at a fraction of the qhull calls.
+    :meth:`best` needs r_ball exactly only for a grasp that may beat the best of the list so
+    far: it asks :func:`drake_grasp.metrics.r_ball_if_above` with that threshold, which rules
+    the others out by an exact upper bound (no qhull) and runs qhull for the rest. The best
+    grasp and its value are those of r_ball for every grasp (first on ties), so a search that
+    minimizes this cost walks the same way, seed for seed; only the grasps it computed carry
+    a cached ``r_ball``.
     """
 
     name, sense, label = "r_ball", "max", "r_ball (higher is better)"
@@ -120,25 +132,25 @@ class RBall(Quality):
         return r_ball_of(grasp, setting)
 
     def best(self, grasps: Sequence, setting: WrenchSetting):
-        from drake_grasp import metrics
+        from drake_grasp.metrics import r_ball_if_above
 
-        bound = getattr(metrics, "r_ball_upper_bound", None)
         best, best_value = None, -math.inf
         for g in grasps:
             if not g.force_closure:
                 continue
-            if best is not None and bound is not None and getattr(g, "r_ball", None) is None:
-                from drake_grasp.contacts import primitive_wrenches
-
-                points = np.array([c.p_OC for c in g.contacts], dtype=float)
-                normals = np.array([c.n_OC for c in g.contacts], dtype=float)
-                w = primitive_wrenches(points, normals, setting.mu, setting.edges,
-                                       center=np.zeros(3), radius=setting.radius, validate=False)
-                if float(bound(w)) <= best_value:
-                    continue
-            v = r_ball_of(g, setting)
+            v = getattr(g, "r_ball", None)
+            if v is None:
+                if len(g.contacts) == 0:
+                    v = 0.0
+                else:
+                    # the first FC grasp: -inf, so r_ball_if_above always answers (0.0 cheaply
+                    # when the bound is 0); later ones: None means r_ball <= best, no change
+                    v = r_ball_if_above(_wrenches(g, setting), best_value, validate=False)
+                    if v is None:
+                        continue
+                    _cache(g, float(v))
             if v > best_value:
-                best, best_value = g, v
+                best, best_value = g, float(v)
         return best, self.cost(best_value if best is not None else None)
 
 

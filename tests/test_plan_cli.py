@@ -574,3 +574,20 @@ def test_two_workers_real_simulation(tmp_path):
     assert two.top[0].q_lp == two.q_lp
     again = plan_module.plan(dataclasses.replace(config, workers=2), progress=False)
     assert [r.cost for r in again.top] == [r.cost for r in two.top]
+
+
+def test_r_ball_pruning_keeps_the_search_and_its_best_exact():
+    """Bound-pruned r_ball (each posture's best only) walks as r_ball for every FC grasp does."""
+    from drake_grasp.metrics import r_ball
+    from drake_grasp.quality import WrenchSetting, _wrenches
+
+    config = plan_module.PlanConfig("cube", iterations=2, seed=1, objective="r_ball")
+    pruned = plan_module.plan(config, progress=False)
+    seen = []  # an on_grasp hook needs every FC grasp's cost: r_ball for all of them
+    full = plan_module.plan(config, progress=False, on_grasp=lambda g, c, x: seen.append((g, c)))
+    assert [r.best_cost for r in pruned.history] == [r.best_cost for r in full.history]
+    assert pruned.best_x_sp.tolist() == full.best_x_sp.tolist()
+    assert pruned.r_ball == full.r_ball == -min(c for _, c in seen)
+    setting = WrenchSetting(pruned.simulation.mu, pruned.simulation.edges, pruned.object.radius)
+    assert pruned.r_ball == pytest.approx(r_ball(_wrenches(pruned.best, setting)), abs=1e-12)
+    assert pruned.top[0].cost == -pruned.r_ball and len(seen) > 10
