@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
 SCENES = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
-          "plane", "cube_obstacle", "mug_obstacle")
+          "plane", "horse on table", "glass with obstacles")
 
 #: FRoGGeR's median r_ball on its three objects (issue 12).
 FROGGER = {"box": 0.106, "cylinder": 0.108, "sphere": 0.165}

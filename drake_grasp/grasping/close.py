@@ -107,7 +107,7 @@ class ChainState:
 
     __slots__ = ("chain", "movers", "attached", "base", "s", "rest", "limiter", "links", "acc_s",
                  "acc_d", "acc_L", "rate", "trial", "lo", "hi", "stopped", "detached", "halted", "L",
-                 "moved_trial")
+                 "moved_trial", "terms")
 
     def __init__(self, chain: _Chain):
         self.chain = chain
@@ -309,6 +309,7 @@ class Closer:
         st.movers, st.attached = movers, attached
         moving = {j for j, _, _ in movers} | {f.joint for f, _ in attached}
         st.links = [i for i, name in enumerate(st.chain.links) if st.chain.moves[name] & moving]
+        st.terms = self._bound_terms(st)
         st.stopped = not movers
         st.base = {j: q[j] for j, _, _ in movers}
         st.s, st.acc_s, st.lo, st.hi, st.trial = 0.0, None, 0.0, None, False
@@ -333,22 +334,34 @@ class Closer:
             q[f.joint] = f.ratio * q[lead] + f.offset
         st.s = s
 
-    def _bounds(self, st: ChainState, q: list) -> list:
-        """L per chain link index (those of the mode) at configuration q [m per unit s]."""
+    def _bound_terms(self, st: ChainState) -> list:
+        """Per link of the mode: (i, [(|dq_j/ds|, ρ_jℓ, [(|ratio|, ρ_fℓ) of j's attached
+        followers moving ℓ])]) over the movers j that move ℓ (what :meth:`_bounds` sums)."""
         kin, chain = self.kin, st.chain
-        out = {}
+        out = []
         for i in st.links:
             name = chain.links[i]
-            total = 0.0
             anc = chain.moves[name]
+            terms = []
             for j, v, _ in st.movers:
                 if j not in anc:
                     continue
-                lev = kin.lever(j, name).at(q)
-                for f, lead in st.attached:
-                    if lead == j and f.joint in anc:
-                        lev += abs(f.ratio) * kin.lever(f.joint, name).at(q)
-                total += abs(v) * lev
+                followers = [(abs(f.ratio), kin.lever(f.joint, name)) for f, lead in st.attached
+                             if lead == j and f.joint in anc]
+                terms.append((abs(v), kin.lever(j, name), followers))
+            out.append((i, terms))
+        return out
+
+    def _bounds(self, st: ChainState, q: list) -> dict:
+        """L per chain link index (those of the mode) at configuration q [m per unit s]."""
+        out = {}
+        for i, terms in st.terms:
+            total = 0.0
+            for speed, lever, followers in terms:
+                lev = lever.at(q)
+                for ratio, f_lever in followers:
+                    lev += ratio * f_lever.at(q)
+                total += speed * lev
             out[i] = total
         return out
 
@@ -557,6 +570,7 @@ class Closer:
             stops[self.joint_names[f.joint]] = "coupled"
             st.halted.add(f.joint)
         st.movers, st.attached, st.stopped = [], [], True
+        st.terms = [(i, []) for i in st.links]
 
     def _touch(self, st: ChainState, hit: list, q: list, stops: dict) -> bool:
         """GraspIt!'s rule for the links ``hit``; True if the chain's mode changed."""

@@ -199,15 +199,15 @@ class DistanceEngine:
         self.moved[hs] = 0.0
         self.moved_at_set[hs] = 0.0
         self._refreshed[hs] = 0.0
+        c_all = self.centres(range(len(self.geoms))) if self.self_pairs else None
         if not self.few:
-            c = self.centres(hs)
+            c = self.centres(hs) if c_all is None else c_all[hs]
             diff = c[:, None, :] - self.fixed_c
             rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
             rows -= self.fixed_r
             rows -= self.radius[hs][:, None]
             self.key[hs] = rows
         if self.self_pairs:
-            c_all = self.centres(range(len(self.geoms)))
             a = np.array([p[0] for p in self.self_pairs])
             b = np.array([p[1] for p in self.self_pairs])
             self.pair_key[:] = (np.linalg.norm(c_all[a] - c_all[b], axis=1) - self.radius[a] - self.radius[b])
@@ -370,6 +370,8 @@ class DistanceEngine:
         g = self.geoms[h]
         pair = self._pair
         if self.few:
+            if len(ids) == 1:
+                return pair(g, ids[0]).distance
             return min([pair(g, f).distance for f in ids]) if ids else math.inf
         key, m, best = self.key[h], float(self.moved[h]), math.inf
         refresh = m > self._refreshed[h]  # sphere gaps would be tighter than the decayed bounds

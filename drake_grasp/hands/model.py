@@ -241,6 +241,13 @@ class HandModel:
 
     def check_preshape(self, preshape) -> np.ndarray:
         """(k,) preshape values, validated (clipped within 1e-9 of the range)."""
+        # the back-off loop asks for the same values at every closing: remember the last
+        key = None
+        if isinstance(preshape, np.ndarray) and preshape.ndim == 1 and preshape.dtype.kind == "f":
+            key = tuple(preshape.tolist())
+        last = self.__dict__.get("_last_preshape")
+        if key is not None and last is not None and key == last[0]:
+            return last[1].copy()
         k = len(self.preshape_lower)
         try:
             s = np.asarray(preshape, dtype=float).reshape(-1)
@@ -253,7 +260,10 @@ class HandModel:
             raise InputError(f"preshape={s.tolist()} is outside its range "
                              f"{list(zip(self.preshape_lower.tolist(), self.preshape_upper.tolist()))} "
                              f"for hand {self.desc.name!r}")
-        return np.clip(s, self.preshape_lower, self.preshape_upper)
+        s = np.clip(s, self.preshape_lower, self.preshape_upper)
+        if key is not None:
+            self._last_preshape = (key, s.copy())
+        return s
 
     def open_joints(self, preshape=()) -> np.ndarray:
         """(n,) joint vector of the open hand at the preshape values (k,) (docs/hands.md)."""
