@@ -96,9 +96,13 @@ else:  # anytime
         if marks["target_s"] is None and best.r_ball is not None and best.r_ball >= target:
             marks["target_s"] = t
     clock[0] = time.perf_counter()
-    r = planner.plan(progress=False, on_step=on_step)
-    out = dict(marks, time_s=r.time_s, setup_s=planner.setup_time_s, r_ball=r.r_ball,
-               radius=float(planner.object.radius))
+    try:
+        r = planner.plan(progress=False, on_step=on_step)
+        out = dict(marks, time_s=r.time_s, setup_s=planner.setup_time_s, r_ball=r.r_ball)
+    except Exception as exc:  # recorded, not hidden: the table says what failed
+        out = dict(marks, time_s=None, setup_s=planner.setup_time_s, r_ball=None,
+                   error=f"{type(exc).__name__}: {exc}")
+    out["radius"] = float(planner.object.radius)
 import drake_grasp
 out["module"] = drake_grasp.__file__
 print(json.dumps(out))
@@ -261,7 +265,12 @@ def render(data: dict) -> str:
             for r in part["rows"]:
                 lines.append(f"| {r['object']} | {r['seed']} | {r['target']} | {_f(r['first_fc_s'], 3)} | "
                              f"{_f(r['target_s'], 3) if r['target_s'] is not None else 'not reached'} | "
-                             f"{r['time_s']:.2f} | {_f(r['r_ball'], 4)} | {r['setup_s']:.2f} | {r['radius']:.4f} |")
+                             f"{_f(r['time_s'])} | {_f(r['r_ball'], 4)} | {r['setup_s']:.2f} | {r['radius']:.4f} |")
+            lines.append("")
+            for r in part["rows"]:
+                if r.get("error"):
+                    lines.append(f"- {r['object']} seed {r['seed']}: the search stopped with "
+                                 f"`{r['error']}` (times up to then are kept).")
             lines.append("")
     return "\n".join(lines) + "\n"
 
