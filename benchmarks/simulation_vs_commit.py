@@ -58,7 +58,7 @@ print(json.dumps({"tested": tested, "fc": fc, "closings": closings, "time": elap
 """
 
 SCENES = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
-          "plane", "horse on table", "horse among obstacles")
+          "plane", "horse on table", "glass with obstacles")
 
 
 def worktree(commit: str) -> Path:

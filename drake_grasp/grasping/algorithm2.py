@@ -23,8 +23,8 @@ preshape values in place of Barrett's θ3, :mod:`drake_grasp.posture`),
 **Where the paper is loose.** Algorithm 2 loops "while n > 2" (stop at the first grasp with
 fewer than three contacts), §5.1.2 says the back-off "continues until the fingers reach the
 object". We default to Algorithm 2 as written (``loop="paper"``); ``loop="fingers_reach"``
-reads the prose as *continue while a driven link touches the object* (measured in
-``benchmarks/results/simulation.md``: the same best grasps, 30-40 % more time). Both stop after
+reads the prose as *continue while a driven link touches the object* (the comparison is in
+``benchmarks/results/loop_variants.md``). Both stop after
 ``max_backoffs`` back-offs or when the palm is back at its start.
 """
 
@@ -164,7 +164,7 @@ class GraspSimulator:
     # ------------------------------------------------------------------ the motions
     def approach(self, X_OH, preshape):
         """The approach from X_OH (:func:`drake_grasp.grasping.approach.approach`)."""
-        return _approach(self, X_OH, np.atleast_1d(np.asarray(preshape, dtype=float)))
+        return _approach(self, X_OH, self.hand.check_preshape(np.atleast_1d(np.asarray(preshape, dtype=float))))
 
     def close(self, X_OH, preshape, *, hand_pairs: bool | None = None):
         """The closing motion at X_OH (:meth:`drake_grasp.grasping.close.Closer.close`)."""
@@ -186,7 +186,9 @@ class GraspSimulator:
         return SimulatedGrasp(np.array(X_OH, dtype=float), hand.joint_dict(joints), preshape,
                               tuple(contacts), float(q_lp), bool(fc), dict(stops), tuple(touched),
                               bool(env_contact), tuple(hand.desc.preshape_names),
-                              hand.joint_dict(hand.open_joints(preshape)), None, hand.desc)
+                              hand.joint_dict(hand.open_joints(np.clip(preshape, hand.preshape_lower,
+                                                                       hand.preshape_upper), checked=True)),
+                              None, hand.desc)
 
     def evaluate_posture(self, X_OH, joints) -> SimulatedGrasp:
         """Contacts and FC test of the hand placed exactly at (X_OH, joints); nothing moves.

@@ -48,7 +48,7 @@ def approach(sim, X_OH, preshape) -> Approach:
     X = np.array(X_OH, dtype=float)
     o = X[:3, 3].copy()
     z = X[:3, :3] @ sim.approach_axis
-    q0 = hand.open_joints(preshape)
+    q0 = hand.open_joints(preshape, checked=True)  # checked by GraspSimulator.approach
     pos = sim.open_positions(X, q0)
     sim.scene.set_positions(pos)
     engine.use(sim.query_all)

@@ -407,7 +407,7 @@ class Closer:
         cfg = sim.config
         tol = cfg.contact_tolerance
         s_pre = hand.check_preshape(preshape)
-        q0 = hand.open_joints(s_pre)
+        q0 = hand.open_joints(s_pre, checked=True)
         pos = sim.open_positions(X_OH, q0)
         scene = sim.scene
         scene.set_positions(pos)

@@ -265,9 +265,10 @@ class HandModel:
             self._last_preshape = (key, s.copy())
         return s
 
-    def open_joints(self, preshape=()) -> np.ndarray:
-        """(n,) joint vector of the open hand at the preshape values (k,) (docs/hands.md)."""
-        s = self.check_preshape(preshape)
+    def open_joints(self, preshape=(), *, checked: bool = False) -> np.ndarray:
+        """(n,) joint vector of the open hand at the preshape values (k,) (docs/hands.md);
+        ``checked``: the values come from :meth:`check_preshape` (not validated again)."""
+        s = np.asarray(preshape, dtype=float) if checked else self.check_preshape(preshape)
         return self._open_base + self._gains @ s
 
     def preshape_of(self, q) -> np.ndarray:
