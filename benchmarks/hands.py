@@ -90,7 +90,7 @@ def main(argv=None) -> int:
             row = (f"| {hand} | {obj} | {'yes' if ok else 'no'} | {fmt(result.q_lp)} | {fmt(result.r_ball)} | "
                    f"{result.time_s:.1f} | {planner.setup_time_s:.1f} | {result.tested_grasps} | "
                    f"{result.tested_grasps / max(result.time_s, 1e-9):.0f} | {len(picks)} | {c['dist_mm']:.3f} | "
-                   f"{max(c['pen_mm'], 0):.3f} | {max(c['self_mm'], 0):.3f} | {max(c['design_mm'], 0):.3f} |")
+                   f"{max(c['pen_mm'], 0) + 0.0:.3f} | {max(c['self_mm'], 0) + 0.0:.3f} | {max(c['design_mm'], 0) + 0.0:.3f} |")
             rows.append(row)
             print(row, flush=True)
     summary = [f"- {hand}: an FC grasp on {sum(v)} of {len(v)} objects" for hand, v in found.items()]
