@@ -340,3 +340,21 @@ def test_offset_palm_frame_places_H_not_the_body():
     np.testing.assert_allclose(hand.pose(scene.plant_context).GetAsMatrix4(), X_OH.GetAsMatrix4(), atol=1e-12)
     X_OB = scene.plant.EvalBodyPoseInWorld(scene.plant_context, hand.palm_body)
     assert np.linalg.norm(X_OB.translation() - X_OH.translation()) > 1e-3  # really offset
+
+
+def test_check_preshape_remembers_the_last_values_without_aliasing_or_hiding_errors(any_scene):
+    hand = any_scene.hand
+    lo, hi = hand.preshape_lower, hand.preshape_upper
+    s = 0.5 * (lo + hi)
+    first = hand.check_preshape(s.copy())
+    first += 1.0  # the caller's copy: the remembered values must not change
+    again = hand.check_preshape(s.copy())
+    assert again.tolist() == s.tolist()
+    with pytest.raises(InputError, match="finite"):
+        hand.check_preshape(np.full(len(lo) + 1, 0.0))
+    if len(lo):  # a hand without preshape values has no range to leave
+        with pytest.raises(InputError, match="outside its range"):
+            hand.check_preshape(hi + 1.0)
+        with pytest.raises(InputError, match="finite"):
+            hand.check_preshape(np.full(len(lo), np.nan))
+    assert hand.check_preshape(s.copy()).tolist() == s.tolist()
