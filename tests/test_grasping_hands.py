@@ -193,3 +193,48 @@ def test_self_collision_off_in_a_fresh_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["0", "[]", "[]"]
+
+
+def test_gripper_result_reevaluates_and_draws(tmp_path, capsys):
+    """plan --hand gripper writes joints for its two fingers; load_result re-evaluates to the
+    same Q_LP; the viewer draws the gripper's own illustration geometry."""
+    import json
+
+    from pydrake.geometry import Meshcat
+
+    from drake_grasp import load_result
+    from drake_grasp.plan import main
+    from drake_grasp.viz import GraspViewer
+
+    code = main(["--hand", "gripper", "--object", "cube", "--iterations", "2", "--seed", "0",
+                 "--out", str(tmp_path)])
+    assert code == 0, capsys.readouterr().err
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert set(data["best"]["joints"]) == {"left_finger_joint", "right_finger_joint"}
+    assert data["best"]["preshape"] == {} and len(data["best"]["x_sp"]) == 6
+    loaded = load_result(tmp_path / "result.json")
+    scene = loaded.scene()
+    again = loaded.reevaluate(scene)
+    assert again.q_lp == pytest.approx(data["q_lp"], rel=1e-6)
+    viewer = GraspViewer(Meshcat(port=0))
+    viewer.show_grasp(scene, again)
+    import meshcat_html as mh
+
+    drawn = mh.objects(viewer.static_html())
+    for link in ("hand", "left_finger", "right_finger"):
+        assert any(p.startswith(f"/drake_grasp/hand/{link}/") for p in drawn), link
+
+
+def test_shadow_hand_draws_its_meshes():
+    from pydrake.geometry import Meshcat
+
+    from drake_grasp.viz import GraspViewer
+
+    scene = GraspScene(load_object("cube"), hand="shadow")
+    viewer = GraspViewer(Meshcat(port=0))
+    viewer.show_hand(scene, np.eye(4), scene.hand.open_joints(scene.hand.preshape_lower))
+    import meshcat_html as mh
+
+    drawn = mh.objects(viewer.static_html())
+    for link in ("thdistal", "ffdistal", "palm"):  # meshes, drawn through trimesh
+        assert any(p.startswith(f"/drake_grasp/hand/{link}/") for p in drawn), link
