@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import logging
 import math
+import pathlib
 
 import numpy as np
 
@@ -165,10 +166,45 @@ class Closer:
         names = _OWN_PAIRS.get(key)
         index = {(engine.geoms_key(a), engine.geoms_key(b)): i for i, (a, b) in enumerate(engine.self_pairs)}
         if names is None:
+            names = self._disk_cache(sim, None)
+        if names is None:
             never, by_design = self._never_meet(sim)
             names = ([self._pair_key(i) for i in never], [self._pair_key(i) for i in by_design])
-            _OWN_PAIRS[key] = names
+            self._disk_cache(sim, names)
+        _OWN_PAIRS[key] = names
         return ([index[k] for k in names[0] if k in index], [index[k] for k in names[1] if k in index])
+
+    def _disk_cache(self, sim, names):
+        """Reads (names None) or writes the pair analysis in the user's cache, keyed by the YAML,
+        the URDF and every link's collision points (so a changed mesh is a new entry)."""
+        import hashlib
+        import json
+
+        from drake_grasp.objects import default_cache_dir
+
+        desc, kin = self.hand.desc, self.kin
+        try:
+            h = hashlib.sha256(b"drake_grasp hand pairs v1")
+            h.update(pathlib.Path(desc.yaml_path).read_bytes())
+            h.update(pathlib.Path(desc.urdf).read_bytes())
+            h.update(repr(float(sim.config.contact_tolerance)).encode())
+            for link in sorted(kin.link_points):
+                pts, pad = kin.link_points[link]
+                h.update(link.encode() + np.ascontiguousarray(pts, dtype="<f8").tobytes() + repr(pad).encode())
+            path = default_cache_dir() / "hand_pairs" / f"{h.hexdigest()[:20]}.json"
+            if names is None:
+                if not path.is_file():
+                    return None
+                data = json.loads(path.read_text())
+                return tuple([tuple((a[0], int(a[1])) for a in pair) for pair in data[k]]
+                             for k in ("never", "by_design"))
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps({"never": names[0], "by_design": names[1]}))
+            tmp.replace(path)
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # a cache, never an error
+            log.debug("hand pair cache not used: %s", exc)
+        return None
 
     def _pair_key(self, i: int):
         a, b = self.engine.self_pairs[i]
