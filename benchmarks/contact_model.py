@@ -113,7 +113,7 @@ def run_scene(name: str, count: int, seed: int, tolerances) -> dict:
     scene = GraspScene(obj, environment=env)
     cfg = SimulationConfig()
     sim = GraspSimulator(scene, cfg)
-    project = sim._on_mesh if sim._project else None  # the simulator's own projection onto the mesh
+    project = sim.contacts.on_mesh if sim.contacts.project else None  # the simulator's own projection
     t0 = time.perf_counter()
     recorded = closings(sim, postures(obj, count, seed))
     sim_s = time.perf_counter() - t0
