@@ -109,8 +109,7 @@ def validate_plan(planned, protocol, *, mu=None, desc=None):
 
     proto = resolve_protocol(protocol, mu=mu, planned_mu=planned.simulation.mu)
     if desc is None:
-        hand = getattr(planned.config, "hand", None)
-        desc = load_hand_description(getattr(hand, "name", hand) or "barrett")
+        desc = load_hand_description(getattr(planned.config, "hand", None) or "barrett")
     top = list(planned.top)[:VALIDATE_CANDIDATES]
     if not top:
         return dataclasses.replace(planned, validation=Selection(None, (), 0))
