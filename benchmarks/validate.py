@@ -66,12 +66,24 @@ def run_task(task) -> list[dict]:
     from drake_grasp.validate.select import VALIDATE_CANDIDATES
 
     desc = load_hand_description(hand)
-    planner = Planner(PlanConfig(object=obj_name, iterations=iterations, objective=objective,
-                                 top=VALIDATE_CANDIDATES))
+    planner = Planner(PlanConfig(object=obj_name, hand=hand, iterations=iterations,
+                                 objective=objective, top=VALIDATE_CANDIDATES))
     rigs = {}
     rows = []
+    from drake_grasp.errors import DrakeGraspError
+
     for seed in seeds:
-        planned = planner.plan(seed=seed, progress=False)
+        try:
+            planned = planner.plan(seed=seed, progress=False)
+        except DrakeGraspError as exc:  # a planner failure is a plan that holds nothing
+            print(f"{obj_name} {objective} seed {seed}: planning failed ({exc})", file=sys.stderr)
+            rows.append({"object": obj_name, "objective": objective, "seed": seed, "hand": hand,
+                         "plan_time_s": float("nan"), "candidates": 0, "error": str(exc),
+                         "checks": {label(s): {"best_score": None, "best_holds": False,
+                                               "validated_holds": False, "validated_score": None,
+                                               "tried": 0, "times": [], "cpu": [], "full_cpu": [],
+                                               "validation_time_s": 0.0} for s in settings}})
+            continue
         candidates = [planned_from_grasp(r.grasp, desc) for r in planned.top]
         row = {"object": obj_name, "objective": objective, "seed": seed, "hand": hand,
                "plan_time_s": planned.time_s, "candidates": len(candidates), "checks": {}}
@@ -175,9 +187,13 @@ def report(rows, args, load_before, load_after, wall) -> str:
         mx = lambda v: f"{max(v):.2f}" if v else "—"  # noqa: E731
         lines.append(f"| {key} | {med(times)} | {mx(times)} | {med(full)} | {mx(full)} | "
                      f"{med(walls)} |")
-    plan_times = [r["plan_time_s"] for r in rows]
+    failed = [f"{r['object']} {r['objective']} seed {r['seed']}" for r in rows if "error" in r]
+    plan_times = [r["plan_time_s"] for r in rows if "error" not in r]
     val_times = [r["checks"][label(("dexgraspbench", None))]["validation_time_s"] for r in rows]
     # both wall times, measured in the same worker
+    if failed:
+        lines += ["", f"Planning failed (counted as not holding): {', '.join(failed)} — "
+                  + "; ".join(sorted({r['error'] for r in rows if 'error' in r}))]
     lines += ["", f"Search time per plan: median {statistics.median(plan_times):.1f} s; "
               f"`--validate dexgraspbench` adds median {statistics.median(val_times):.1f} s "
               f"(max {max(val_times):.1f} s).", "",
