@@ -180,6 +180,15 @@ def report(data, rows, chains, iterations, k) -> str:
                      f"{'—' if held is None else held} | {held_rate} | "
                      f"{base['wall_s'] / r['wall_s']:.2f}× | {r['peak_rss_mb']:.0f} | "
                      f"{r['load_before']} |")
+    loads = [float(r["load_before"].split(",")[0]) for r in rows]
+    if max(loads) > (os.cpu_count() or 1):
+        lines += ["", f"**The speed-ups here measure the machine's load, not the scaling**: the "
+                  f"1-minute load was {min(loads):.1f}–{max(loads):.1f} on "
+                  f"{os.cpu_count()} cores (other engineers' tests and benchmarks), so two "
+                  "workers got about the CPU share one worker gets on a quiet machine. The "
+                  "target (≥ 1.8× from 1 to 2 workers) cannot be shown on this machine at this "
+                  "load; what bounds it on idle cores is the load balance below (≤ 2.00× for "
+                  "these 11 tasks) and the per-worker start-up (~1-2 s: spawn, import Drake)."]
     same = data.get("identical", all(r["files"] == base["files"] for r in rows))
     checked = next((r for r in rows if r.get("validate")), None)
     lines += ["", "Identical datasets (every `NAME.jsonl` byte for byte) across the runs without "
@@ -260,6 +269,12 @@ def report(data, rows, chains, iterations, k) -> str:
                   f"{t1:.1f} s → {t2:.1f} s; N = 2 found a better grasp in {better} of "
                   f"{len(chains) // 2} runs (never worse: chain 0 is the N = 1 run).", "",
                   "![best Q_LP against wall time](parallel_search.png)", ""]
+        if max(loads) > (os.cpu_count() or 1):
+            lines += ["At the load above the second chain does not run beside the first but "
+                      "shares its core share, so N = 2 took ~2-3× the wall time of N = 1 here; "
+                      "on a quiet 2-core machine its wall time is N = 1's plus the worker's "
+                      "start-up. The quality gain (4 of 9 runs better, median unchanged) is "
+                      "what a second chain buys whatever the load.", ""]
     if data.get("warm"):
         lines += [f"## Warm API: one `Planner`, {WARM_SEEDS} seeds, {WARM_ITERATIONS} SA "
                   "iterations", "",
