@@ -375,6 +375,37 @@ def test_q_lp_is_the_analysis_core_s_with_the_first_contact_as_reduction_point(c
     assert math.isfinite(g.q_lp) and g.r_ball is None  # r_ball only when a quality asks
 
 
+def test_a_solver_failure_on_one_grasp_falls_back_to_the_other_solver(cube_sim, monkeypatch):
+    import drake_grasp.grasping.algorithm2 as algorithm2
+    from drake_grasp.errors import SolverError
+
+    x_sp = axis_posture(0.0, np.pi / 2, spread=0.0)
+    reference = [(g.q_lp, g.force_closure) for g in cube_sim.run(x_sp).grasps]
+    calls = []
+
+    def failing(*args, solver, **kwargs):  # Clarabel ends with a numerical status every time
+        calls.append(solver)
+        if solver == "clarabel":
+            raise SolverError("clarabel ended with kSolverSpecificError on the FC LP")
+        return force_closure(*args, solver=solver, **kwargs)
+
+    monkeypatch.setattr(algorithm2, "force_closure", failing)
+    again = [(g.q_lp, g.force_closure) for g in cube_sim.run(x_sp).grasps]
+    assert "clp" in calls and cube_sim.solver_failures == 0
+    assert [fc for _, fc in again] == [fc for _, fc in reference]
+    for (q, _), (q_ref, _) in zip(again, reference):
+        assert q == pytest.approx(q_ref, rel=1e-6)
+
+    def both_fail(*args, solver, **kwargs):
+        raise SolverError(f"{solver} failed")
+
+    monkeypatch.setattr(algorithm2, "force_closure", both_fail)
+    out = cube_sim.run(x_sp)  # the search goes on: the grasps count as not FC
+    assert out.grasps and not any(g.force_closure for g in out.grasps)
+    assert cube_sim.solver_failures == len(out.grasps)
+    cube_sim.solver_failures = 0
+
+
 def test_r_ball_quality_is_the_metric_s_and_picks_the_largest(cube_sim):
     obj = cube_sim.scene.obj
     out = cube_sim.run(axis_posture(0.0, np.pi / 2, spread=0.0))

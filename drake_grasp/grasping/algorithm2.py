@@ -37,7 +37,7 @@ import numpy as np
 from pydrake.math import RotationMatrix
 
 from drake_grasp.closure import force_closure
-from drake_grasp.errors import InputError
+from drake_grasp.errors import InputError, SolverError
 from drake_grasp.grasping.approach import approach as _approach
 from drake_grasp.grasping.close import Closer
 from drake_grasp.grasping.contacts import ContactReader
@@ -83,6 +83,7 @@ class GraspSimulator:
         obj, hand = scene.obj, scene.hand
         self.hand = hand
         self.radius = float(obj.radius)
+        self.solver_failures = 0  # grasps whose FC LP failed with both solvers (counted as not FC)
         self.reach = float(scene.kinematics.reach)
         self.rho_h = (float(config.rho_h) if config.rho_h is not None
                       else approach_radius(self.radius, self.reach, APPROACH_MARGIN))
@@ -178,9 +179,7 @@ class GraspSimulator:
         if len(contacts) >= 3:
             points = np.array([c.p_OC for c in contacts])
             normals = np.array([c.n_OC for c in contacts])
-            result = force_closure(points, normals, cfg.mu, cfg.edges, reduction_point=0,
-                                   radius=self.radius, solver=cfg.solver, validate=False)
-            q_lp, fc = result.q_lp, result.force_closure
+            q_lp, fc = self._force_closure(points, normals)
         hand = self.hand
         preshape = np.array(preshape, dtype=float)
         return SimulatedGrasp(np.array(X_OH, dtype=float), hand.joint_dict(joints), preshape,
@@ -189,6 +188,28 @@ class GraspSimulator:
                               hand.joint_dict(hand.open_joints(np.clip(preshape, hand.preshape_lower,
                                                                        hand.preshape_upper), checked=True)),
                               None, hand.desc)
+
+    def _force_closure(self, points, normals) -> tuple[float, bool]:
+        """(Q_LP, FC) of Algorithm 1; a solver failure on one grasp does not end the search.
+
+        Interior-point codes occasionally end with a numerical status (neither optimal nor
+        infeasible) on a badly scaled LP. The grasp is then tested again with the other solver
+        (Clp's simplex, or Clarabel after Clp); if that fails too it counts as not FC, is counted
+        in ``solver_failures`` and logged once.
+        """
+        cfg = self.config
+        for solver in (cfg.solver, "clp" if cfg.solver != "clp" else "clarabel"):
+            try:
+                result = force_closure(points, normals, cfg.mu, cfg.edges, reduction_point=0,
+                                       radius=self.radius, solver=solver, validate=False)
+            except SolverError as error:
+                last = error
+                continue
+            return result.q_lp, result.force_closure
+        self.solver_failures += 1
+        if self.solver_failures == 1:
+            log.warning("FC LP failed with both solvers on a grasp (%s); counted as not FC", last)
+        return math.inf, False
 
     def evaluate_posture(self, X_OH, joints) -> SimulatedGrasp:
         """Contacts and FC test of the hand placed exactly at (X_OH, joints); nothing moves.
