@@ -212,9 +212,9 @@ def render(data: dict) -> str:
             old = part["old"]
             lines += [f"Q_LP objective, μ 1, m 8, 70 iterations, one process: search time [s] "
                       f"(median over seeds), this tree vs {old}.", "",
-                      f"| scene | {old} [s] | this tree [s] | ratio old/new | tested old / new | Q_LP old / new |",
-                      "|---|---|---|---|---|---|"]
-            ratios, olds, news = [], [], []
+                      f"| scene | {old} [s] | this tree [s] | ratio old/new | tested old / new | ms per tested grasp old / new (ratio) | Q_LP old / new |",
+                      "|---|---|---|---|---|---|---|"]
+            ratios, olds, news, per = [], [], [], []
             for scene in meta["scenes"]:
                 o = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == old]
                 n = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == "this tree"]
@@ -222,12 +222,16 @@ def render(data: dict) -> str:
                 olds.append(to)
                 news.append(tn)
                 ratios.append(to / tn)
+                ko, kn = _med([r['tested'] for r in o]), _med([r['tested'] for r in n])
+                po, pn = 1e3 * to / ko, 1e3 * tn / kn
+                per.append(po / pn)
                 lines.append(f"| {scene} | {to:.2f} | {tn:.2f} | {to / tn:.2f}× | "
-                             f"{_med([r['tested'] for r in o]):.0f} / {_med([r['tested'] for r in n]):.0f} | "
+                             f"{ko:.0f} / {kn:.0f} | {po:.1f} / {pn:.1f} ({po / pn:.2f}×) | "
                              f"{_f(_med([r['q_lp'] for r in o]), 3)} / {_f(_med([r['q_lp'] for r in n]), 3)} |")
             lines += ["", f"Median plan time: {old} {statistics.median(olds):.2f} s, this tree "
                       f"{statistics.median(news):.2f} s (max {max(news):.2f} s); median ratio "
-                      f"{statistics.median(ratios):.2f}×.", ""]
+                      f"{statistics.median(ratios):.2f}×; per tested grasp, median ratio "
+                      f"{statistics.median(per):.2f}×.", ""]
         elif name == "objective":
             base = part["base"]
             lines += ["Same scenes and defaults; search time [s] of this tree with Q_LP and with "
@@ -272,6 +276,16 @@ def render(data: dict) -> str:
                     lines.append(f"- {r['object']} seed {r['seed']}: the search stopped with "
                                  f"`{r['error']}` (times up to then are kept).")
             lines.append("")
+    lines += ["Reading it:", "",
+              "- Absolute times depend on the machine's load (stated per part; other engineers' "
+              "work and, in this run, up to three of these parts at once on 2 cores): compare "
+              "only within a part, where the trees ran interleaved under the same load.",
+              "- The trees' searches are not the same walk: a different tested-grasp count means "
+              "the annealer went elsewhere (the new layer's self-collision stops fingers at each "
+              "other, the reach from the URDF moves trajectories by tenths of a millimetre), so a "
+              "scene's ratio mixes speed per grasp with the number of grasps tested.",
+              "- r_ball / Q_LP compares two different walks; the cost of the r_ball objective "
+              "itself is the last ratio (the same walk with and without its r_ball work).", ""]
     return "\n".join(lines) + "\n"
 
 
