@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_grasp.cli import OneLineParser
 from drake_grasp.closure import (
     SOLVERS,
     exact_force_closure,
@@ -225,13 +226,8 @@ def summary(report: dict) -> str:
     ])
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2, as the planner's (argparse prints the usage)
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m drake_grasp.analyze", description=__doc__,
+    parser = OneLineParser(prog="python -m drake_grasp.analyze", description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("contacts", metavar="CONTACTS.json", help="points and inward normals [m]")
     parser.add_argument("--mu", type=float, metavar="MU", help=f"Coulomb friction coefficient in (0, {MAX_MU:g}]")

@@ -110,6 +110,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drake_grasp.cli import OneLineParser
 from drake_grasp.errors import DrakeGraspError, InputError
 from drake_grasp.plan import PlanConfig, Planner
 from drake_grasp.results import (FRAME, check_output_dir, finite_or_none, grasp_to_json,
@@ -780,13 +781,8 @@ def export_dexgraspbench(header: dict, grasps: list, out_dir) -> list[pathlib.Pa
 # ------------------------------------------------------------------ the CLI
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m drake_grasp.dataset", description=__doc__,
+    p = OneLineParser(prog="python -m drake_grasp.dataset", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--objects", nargs="+", required=True, metavar="DIR_OR_NAME",
                    help="shipped names, mesh files or directories of meshes")

@@ -102,6 +102,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drake_grasp.cli import OneLineParser, finite_float, integer
 from drake_grasp.anneal import AnnealingParams, IterationRecord, anneal
 from drake_grasp.contacts import MAX_EDGES, MAX_MU, check_edges, check_mu
 from drake_grasp.errors import DrakeGraspError, InputError
@@ -774,31 +775,9 @@ def _hand_json(desc) -> dict:
 # ------------------------------------------------------------------------------ the CLI
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2 (argparse prints the whole usage)
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
-
-
-def _integer(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The CLI; its --help is this module's docstring."""
-    p = _Parser(prog="python -m drake_grasp.plan", description=__doc__,
+    p = OneLineParser(prog="python -m drake_grasp.plan", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--object", metavar="NAME_OR_PATH",
                    help="shipped object name (plane, plane.obj, mug, ...) or mesh file (required)")
@@ -806,35 +785,35 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shipped hand (barrett, the default; gripper; shadow) or a hand "
                         "description YAML (docs/hands.md)")
     p.add_argument("--list-hands", action="store_true", help="print the shipped hands, one per line")
-    p.add_argument("--scale", type=_finite_float, default=PlanConfig.scale, metavar="S",
+    p.add_argument("--scale", type=finite_float, default=PlanConfig.scale, metavar="S",
                    help="file units to metres (default %(default)s; 0.001 for mm)")
     p.add_argument("--environment", nargs="+", action="extend", default=[],
                    metavar="table|obstacles|PATH", help="obstacle meshes, in the object "
                    "file's coordinates")
-    p.add_argument("--mu", type=_finite_float, metavar="MU",
+    p.add_argument("--mu", type=finite_float, metavar="MU",
                    help=f"Coulomb friction coefficient in (0, {MAX_MU:g}] (default: the "
                    "simulator's, 1.0 as in the paper)")
-    p.add_argument("--edges", type=_integer, metavar="M",
+    p.add_argument("--edges", type=integer, metavar="M",
                    help=f"friction-cone sides in [3, {MAX_EDGES}] (default: the simulator's, 8)")
-    p.add_argument("--iterations", type=_integer, metavar="N",
+    p.add_argument("--iterations", type=integer, metavar="N",
                    help=f"SA iterations (default {AnnealingParams.iterations}, Table 2)")
-    p.add_argument("--seed", type=_integer, metavar="N",
+    p.add_argument("--seed", type=integer, metavar="N",
                    help="random seed (default: drawn, and recorded in the result)")
     p.add_argument("--objective", choices=OBJECTIVES,
                    help="what SA minimizes: Q_LP (default) or -r_ball")
     p.add_argument("--contact-model", choices=CONTACT_MODELS,
                    help="one contact per touching link (point, default) or the vertices of "
                         "each link's contact region (patch, as GraspIt!)")
-    p.add_argument("--top", type=_integer, default=PlanConfig.top, metavar="K",
+    p.add_argument("--top", type=integer, default=PlanConfig.top, metavar="K",
                    help="keep the K best distinct FC grasps in result.json's top (default "
                         "%(default)s)")
-    p.add_argument("--workers", type=_integer, default=PlanConfig.workers, metavar="N",
+    p.add_argument("--workers", type=integer, default=PlanConfig.workers, metavar="N",
                    help="N independent annealing chains in N processes (seeds derived from "
                         "--seed), keep the best (default %(default)s)")
     p.add_argument("--validate", nargs="?", const="dexgraspbench", metavar="PROTOCOL",
                    help="return the best of the 10 best distinct FC grasps that holds in "
                         "physics under PROTOCOL (dexgraspbench if omitted; gravity6, push)")
-    p.add_argument("--validate-mu", type=_finite_float, metavar="MU",
+    p.add_argument("--validate-mu", type=finite_float, metavar="MU",
                    help="the physics check's μ (default: the protocol's)")
     p.add_argument("--out", metavar="DIR", help="write result.json, quality.png and scene.html here")
     p.add_argument("--meshcat", action="store_true",

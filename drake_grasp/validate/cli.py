@@ -37,6 +37,7 @@ import pathlib
 import sys
 from collections.abc import Sequence
 
+from drake_grasp.cli import OneLineParser, finite_float
 from drake_grasp.errors import DrakeGraspError, InputError
 from drake_grasp.validate.protocols import PROTOCOL_NAMES, get_protocol
 
@@ -97,30 +98,15 @@ def validate_result(path, protocol=DEFAULT_PROTOCOL, *, mu=None, density=None, m
     return rig.run(grasp, record=meshcat is not None), rig
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m drake_grasp.validate", description=__doc__,
+    p = OneLineParser(prog="python -m drake_grasp.validate", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("result", metavar="DIR/result.json", help="a result.json of plan --out")
     p.add_argument("--protocol", default=DEFAULT_PROTOCOL, metavar="NAME",
                    help=f"one of {', '.join(PROTOCOL_NAMES)} (default %(default)s)")
-    p.add_argument("--mu", type=_finite, metavar="MU", help="friction coefficient (default: "
+    p.add_argument("--mu", type=finite_float, metavar="MU", help="friction coefficient (default: "
                    "the protocol's; the planned μ for gravity6 and push)")
-    p.add_argument("--density", type=_finite, metavar="RHO",
+    p.add_argument("--density", type=finite_float, metavar="RHO",
                    help="object density [kg/m³] (default: the protocol's)")
     p.add_argument("--out", metavar="FILE", help="where to write the validation JSON "
                    f"(default: {VALIDATION_JSON} beside the result)")
