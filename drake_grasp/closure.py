@@ -85,6 +85,7 @@ from drake_grasp.contacts import (
     validate_contacts,
 )
 from drake_grasp.errors import InputError, SolverError
+from drake_grasp.metrics import check_wrenches
 
 __all__ = [
     "CLARABEL_OPTIONS",
@@ -789,13 +790,7 @@ def ray_shooting_force_closure(wrenches, solver: str = "clarabel") -> bool:
         wrenches: (N, 6) primitive wrenches.
         solver: ``"clarabel"`` (default) or ``"clp"``.
     """
-    try:
-        w = np.asarray(wrenches, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"wrenches must be a finite (N, 6) array of numbers, got "
-                         f"{type(wrenches).__name__}") from None
-    if w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
-        raise InputError(f"wrenches must be a finite (N, 6) array, got shape {w.shape}")
+    w = check_wrenches(wrenches)
     key = (w.shape[0], solver)
     lp = _RAY_CACHE.get(key)
     if lp is None:

@@ -73,7 +73,8 @@ def _directions(count: int, seed: int = 0) -> np.ndarray:
 _DIRECTIONS = _directions(64)
 
 
-def _check_wrenches(wrenches) -> np.ndarray:
+def check_wrenches(wrenches) -> np.ndarray:
+    """The (N, 6) float array of ``wrenches``; InputError (one line) if it is not finite (N, 6)."""
     try:
         w = np.asarray(wrenches, dtype=float)
     except (TypeError, ValueError):
@@ -100,7 +101,7 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
         The radius in wrench units (force units and torque / radius), 0.0 when the origin
         is not strictly inside the hull or the wrenches do not span 6-D.
     """
-    w = _check_wrenches(wrenches)
+    w = check_wrenches(wrenches)
     if w.shape[0] < 7:
         return 0.0
     try:
@@ -130,7 +131,7 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
         :data:`JOGGLE_SLACK` × max |w|); 0.0 when the origin is not strictly inside some
         half-space through it, where r_ball is 0 as well.
     """
-    w = _check_wrenches(wrenches) if validate else wrenches
+    w = check_wrenches(wrenches) if validate else wrenches
     D = _DIRECTIONS if directions is None else np.asarray(directions, dtype=float)
     if w.shape[0] < 7:
         return 0.0
@@ -211,7 +212,7 @@ def r_ball_if_above(wrenches, threshold: float, *, qhull_options: str = "QJ", to
         ``r_ball(wrenches)`` (exact, possibly still <= threshold), or None, which guarantees
         ``r_ball(wrenches) <= threshold``.
     """
-    w = _check_wrenches(wrenches) if validate else wrenches
+    w = check_wrenches(wrenches) if validate else wrenches
     slack = JOGGLE_SLACK * float(np.abs(w).max()) if w.size else 0.0
     # at or below tol only r_ball = 0 can be ruled out, which the fixed directions alone do
     steps = 0 if threshold <= tol else 30
