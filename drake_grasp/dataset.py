@@ -526,7 +526,7 @@ class DatasetSummary:
                f"{len(self.failed)} failed (of {self.objects})",
                f"grasps: {self.grasps} written ({self.fc_grasps} FC, {held}), "
                f"{self.tested_grasps} tested in {self.tasks} searches",
-               f"time: {self.wall_s:.1f} s on {self.workers} {self.backend} worker(s): "
+               f"time: {self.wall_s:.1f} s on {self.workers} {'Ray' if self.backend == 'ray' else 'process-pool'} worker(s): "
                f"{rate} grasps/s, {per_core} grasps/s per core; validated grasps/s: "
                f"{held_rate}; peak memory per worker {self.peak_rss_mb:.0f} MB"]
         out += [f"failed: {f['object']}: {f['reason']}" for f in self.failed]
