@@ -358,3 +358,13 @@ def test_check_preshape_remembers_the_last_values_without_aliasing_or_hiding_err
         with pytest.raises(InputError, match="finite"):
             hand.check_preshape(np.full(len(lo), np.nan))
     assert hand.check_preshape(s.copy()).tolist() == s.tolist()
+
+
+def test_a_breakaway_follower_closes_from_its_open_position_toward_closed():
+    from drake_grasp.hands.model import Follower
+
+    # leader opens at 1.0: the follower opens at 1·1.0 − 0.5 = 0.5 and closes alone toward 0.0,
+    # i.e. downward, although 0.0 lies above its offset −0.5
+    f = Follower(0, 1.0, -0.5, True, 0.0, 0.5)
+    assert f.direction == -1.0
+    assert Follower(0, 1.0, -0.5, True, 0.9, 0.5).direction == 1.0

@@ -318,9 +318,9 @@ class Closer:
             configs.append(qc)
         half = {}
         for (j, lo, hi, d, f) in dims:
-            span = abs(hi - (lo if lo is not None else f.ratio * d.open + f.offset))
+            span = abs(hi - (lo if lo is not None else f.open))
             if f is not None:  # the follower's own span is largest at the leader's open end
-                span = max(abs(f.closed - (f.ratio * d.open + f.offset)), abs(f.closed - (f.ratio * d.closed + f.offset)))
+                span = max(abs(f.closed - f.open), abs(f.closed - (f.ratio * d.closed + f.offset)))
             half[j] = 0.5 * span / (n - 1)
         # attached followers move with their leader: fold their lever into the leader's step
         for d in chain.drives:

@@ -59,11 +59,12 @@ class Follower:
     offset: float
     breakaway: bool
     closed: float
+    open: float  # its position in the open hand: ratio·(the leader's open) + offset
 
     @property
     def direction(self) -> float:
-        """+1 or -1: the way the follower moves when it closes alone."""
-        return 1.0 if self.closed >= self.offset else -1.0
+        """+1 or -1: the way the follower moves when it closes alone (from open toward closed)."""
+        return 1.0 if self.closed >= self.open else -1.0
 
 
 @dataclass(frozen=True)
@@ -163,8 +164,10 @@ class HandModel:
         self.upper = np.array([desc.joint_limits[j][1] for j in self.joint_names], dtype=float)
         followers: dict[str, list[Follower]] = {}
         for c in desc.couplings:
+            lead_open = float(desc.closing_spec(c.follows).open)
             followers.setdefault(c.follows, []).append(
-                Follower(self._index[c.joint], float(c.ratio), float(c.offset), bool(c.breakaway), float(c.closed)))
+                Follower(self._index[c.joint], float(c.ratio), float(c.offset), bool(c.breakaway), float(c.closed),
+                         float(c.ratio) * lead_open + float(c.offset)))
         self.drives = tuple(
             Drive(self._index[c.joint], c.joint, float(c.open), float(c.closed), float(c.speed),
                   1.0 if c.closed >= c.open else -1.0, tuple(followers.get(c.joint, ())))
@@ -174,7 +177,7 @@ class HandModel:
         for d in self.drives:
             base[d.joint] = d.open
             for f in d.followers:
-                base[f.joint] = f.ratio * d.open + f.offset
+                base[f.joint] = f.open
         gains = np.zeros((n, k))
         for i, p in enumerate(desc.preshape):
             for joint, gain in p.joints.items():
@@ -480,8 +483,7 @@ class HandKinematics:
         for d in self.hand.drives:
             out[d.joint] = d.direction
             for f in d.followers:
-                out[f.joint] = math.copysign(1.0, f.ratio * d.direction) if not f.breakaway else (
-                    1.0 if f.closed >= f.ratio * d.open + f.offset else -1.0)
+                out[f.joint] = f.direction if f.breakaway else math.copysign(1.0, f.ratio * d.direction)
         return out
 
     def is_prismatic(self, j: int) -> bool:
