@@ -215,7 +215,7 @@ class LoadedResult:
         return GraspSimulator(scene, self.simulation).evaluate_posture(self.X_OH, self.joints)
 
 
-def _legacy_barrett_joints(best: dict) -> dict:
+def legacy_barrett_joints(best: dict) -> dict:
     """{joint: position} of a result written before hands were described (Barrett angles)."""
     spread = float(best["spread"])
     joints = {"finger1_spread_joint": spread, "finger2_spread_joint": spread}
@@ -264,5 +264,5 @@ def load_result(path) -> LoadedResult:
     X_OH = joints = None
     if best is not None:
         X_OH = pose_in_object_frame(best, data["center_of_mass"])
-        joints = best.get("joints") or _legacy_barrett_joints(best)
+        joints = best.get("joints") or legacy_barrett_joints(best)
     return LoadedResult(data, obj, environment, simulation, hand, X_OH, joints)

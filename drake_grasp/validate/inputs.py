@@ -74,17 +74,6 @@ def hand_of(data: dict):
     return desc
 
 
-def _legacy_barrett(best: dict) -> dict[str, float]:
-    spread = float(best["spread"])
-    proximal = [float(v) for v in best["proximal"]]
-    distal = [float(v) for v in best["distal"]]
-    joints = {"finger1_spread_joint": spread, "finger2_spread_joint": spread}
-    for i in range(3):
-        joints[f"finger{i + 1}_proximal_joint"] = proximal[i]
-        joints[f"finger{i + 1}_distal_joint"] = distal[i]
-    return joints
-
-
 def _checked_joints(joints, desc, where: str) -> dict[str, float]:
     out = {}
     for name in desc.joint_names:
@@ -103,12 +92,12 @@ def _checked_joints(joints, desc, where: str) -> dict[str, float]:
 
 def planned_from_json(data: dict, desc):
     """The result's best grasp as a :class:`~drake_grasp.validate.physics.PlannedGrasp`."""
-    from drake_grasp.results import pose_in_object_frame
+    from drake_grasp.results import legacy_barrett_joints, pose_in_object_frame
     from drake_grasp.validate.physics import PlannedGrasp
 
     best = data["best"]
     try:
-        joints = best.get("joints") or _legacy_barrett(best)
+        joints = best.get("joints") or legacy_barrett_joints(best)
     except (KeyError, TypeError, ValueError):
         raise InputError("result.json best has neither 'joints' nor the Barrett angles "
                          "(spread, proximal, distal); re-run plan --out") from None
@@ -117,16 +106,9 @@ def planned_from_json(data: dict, desc):
 
 
 def planned_from_grasp(grasp, desc):
-    """A planner's in-memory grasp (``SimulatedGrasp``: ``X_OH`` and ``joints`` or a Barrett
-    ``posture``) as a PlannedGrasp."""
+    """A planner's in-memory grasp (``SimulatedGrasp``: ``X_OH`` and ``joints``) as a PlannedGrasp."""
     from drake_grasp.validate.physics import PlannedGrasp
 
-    joints = getattr(grasp, "joints", None)
-    if joints is None:
-        posture = grasp.posture
-        joints = getattr(posture, "joints", None)
-        if joints is None:
-            joints = _legacy_barrett({"spread": posture.spread, "proximal": posture.proximal,
-                                      "distal": posture.distal_angles})
+    joints = grasp.joints
     X_OH = np.asarray(getattr(grasp.X_OH, "GetAsMatrix4", lambda: grasp.X_OH)(), dtype=float)
     return PlannedGrasp(X_OH, _checked_joints(dict(joints), desc, "the grasp"))
