@@ -91,6 +91,9 @@ class GraspSimulator:
             raise InputError(f"SimulationConfig.rho_h={self.rho_h!r} must exceed the object's radius "
                              f"{self.radius:.4g} m")
         self.link_names = tuple(hand.link_names)
+        self._joint_names = tuple(hand.joint_names)
+        self._preshape_names = tuple(hand.desc.preshape_names)
+        self._open_key, self._open_dict = None, {}
         self.query_all = scene.query_object()
         self.engine = DistanceEngine(scene, self_collision=config.self_collision)
         self.engine.use(self.query_all)
@@ -174,20 +177,26 @@ class GraspSimulator:
 
     # ------------------------------------------------------------------ evaluation
     def _evaluate(self, X_OH, joints, preshape, contacts, stops, touched, env_contact) -> SimulatedGrasp:
-        cfg = self.config
         q_lp, fc = math.inf, False
         if len(contacts) >= 3:
             points = np.array([c.p_OC for c in contacts])
             normals = np.array([c.n_OC for c in contacts])
             q_lp, fc = self._force_closure(points, normals)
-        hand = self.hand
         preshape = np.array(preshape, dtype=float)
-        return SimulatedGrasp(np.array(X_OH, dtype=float), hand.joint_dict(joints), preshape,
-                              tuple(contacts), float(q_lp), bool(fc), dict(stops), tuple(touched),
-                              bool(env_contact), tuple(hand.desc.preshape_names),
-                              hand.joint_dict(hand.open_joints(np.clip(preshape, hand.preshape_lower,
-                                                                       hand.preshape_upper), checked=True)),
-                              None, hand.desc)
+        joints = dict(zip(self._joint_names, np.asarray(joints, dtype=float).tolist()))
+        return SimulatedGrasp(np.array(X_OH, dtype=float), joints, preshape, tuple(contacts), float(q_lp),
+                              bool(fc), dict(stops), tuple(touched), bool(env_contact), self._preshape_names,
+                              self._open_joint_dict(preshape), None, self.hand.desc)
+
+    def _open_joint_dict(self, preshape: np.ndarray) -> dict[str, float]:
+        """{joint name: position} of the open hand at ``preshape`` (clipped to its bounds), a
+        fresh dict per grasp; the back-off loop asks for one preshape many times: computed once."""
+        key = preshape.tobytes()
+        if key != self._open_key:
+            hand = self.hand
+            q = hand.open_joints(np.clip(preshape, hand.preshape_lower, hand.preshape_upper), checked=True)
+            self._open_key, self._open_dict = key, dict(zip(self._joint_names, q.tolist()))
+        return dict(self._open_dict)
 
     def _force_closure(self, points, normals) -> tuple[float, bool]:
         """(Q_LP, FC) of Algorithm 1; a solver failure on one grasp does not end the search.

@@ -4,7 +4,8 @@ One contact per (link, object piece) pair within ``contact_tolerance``; contacts
 closer than ``merge_distance`` to each other (overlapping convex pieces of a non-convex
 object) are merged, keeping the closest pair. The normal at a witness point interior to one
 face (or to coplanar faces) of the piece is that face's normal; at an edge or vertex of the
-piece it is SceneGraph's witness direction.
+piece it is SceneGraph's witness direction (at zero distance, where that direction is
+undefined, the mean of the piece's faces there).
 
 A non-convex object is simulated with its convex pieces, whose hulls deviate from the true
 surface by up to ~1-2 mm and 30° in normal (CoACD); with ``project`` each contact is moved to
@@ -14,6 +15,11 @@ uniform grid over their boxes; the closest points are ``trimesh.triangles.closes
 
 **Order** (deterministic): by link in the hand's link order (palm first), then by the
 point's x, y, z. The first contact is the FC test's reduction point c_1.
+
+**Cost.** A closing has a handful of pairs, so :meth:`ContactReader.read` works on all of them
+at once: one grid look-up and one ``closest_point`` call for the projection, one plane test per
+touched piece for the normals, plain floats for the merge. The arithmetic of each contact is
+the one described above, so the contacts do not depend on how they were batched.
 """
 
 from __future__ import annotations
@@ -23,8 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
-
-from drake_grasp.scene import object_side
 
 __all__ = ["Contact", "ContactReader", "PROJECTION_RADIUS"]
 
@@ -75,22 +79,22 @@ class _TriangleGrid:
         self._tri = tri[order]
         self._ids, self._start = np.unique(cid[order], return_index=True)
         self._end = np.append(self._start[1:], len(order))
-        self._empty = np.zeros(0, dtype=np.int64)
 
     def _linear(self, ijk: np.ndarray) -> np.ndarray:
         nx, ny = int(self.shape[0]), int(self.shape[1])
         return ijk[..., 0] + nx * (ijk[..., 1] + ny * ijk[..., 2])
 
-    def candidates(self, p: np.ndarray) -> np.ndarray:
-        """Indices of the boxes that overlap the cell containing point p (empty outside)."""
-        ijk = np.floor((p - self.origin) / self.cell).astype(np.int64)
-        if np.any(ijk < 0) or np.any(ijk >= self.shape):
-            return self._empty
-        cid = int(self._linear(ijk))
-        i = int(np.searchsorted(self._ids, cid))
-        if i == len(self._ids) or self._ids[i] != cid:
-            return self._empty
-        return self._tri[self._start[i]:self._end[i]]
+    def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The boxes overlapping the cell of each of (n, 3) points: (box indices, owning point),
+        point by point, each point's boxes in the grid's order (none outside the grid)."""
+        ijk = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        cid = self._linear(ijk)
+        i = np.minimum(np.searchsorted(self._ids, cid), len(self._ids) - 1)
+        hit = np.all((ijk >= 0) & (ijk < self.shape), axis=1) & (self._ids[i] == cid)
+        start, count = self._start[i], np.where(hit, self._end[i] - self._start[i], 0)
+        owner = np.repeat(np.arange(len(points)), count)
+        local = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
+        return self._tri[start[owner] + local], owner
 
 
 class ContactReader:
@@ -108,8 +112,9 @@ class ContactReader:
                  project: bool):
         self.scene = scene
         self.link_names = tuple(scene.hand.link_names)
-        self._link_of = link_of
-        self._piece_of = scene.piece_of
+        # keyed by GeometryId.get_value(): an int hashes and compares without calling into Drake
+        self._link_of = {gid.get_value(): k for gid, k in link_of.items()}
+        self._piece_of = {gid.get_value(): k for gid, k in scene.piece_of.items()}
         self._planes = scene.piece_planes
         self.tol, self.merge = float(contact_tolerance), float(merge_distance)
         obj = scene.obj
@@ -119,97 +124,139 @@ class ContactReader:
             self._tris = np.asarray(mesh.triangles, dtype=float)
             self._tri_n = np.asarray(mesh.face_normals, dtype=float)
             self._tri_off = np.einsum("ij,ij->i", self._tri_n, self._tris[:, 0])
-            self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
-            self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
-            self._grid = _TriangleGrid(self._tri_lo, self._tri_hi, 2.0 * PROJECTION_RADIUS)
+            # each triangle's box grown by PROJECTION_RADIUS: lo (3) then hi (3)
+            self._tri_box = np.hstack([self._tris.min(axis=1) - PROJECTION_RADIUS,
+                                       self._tris.max(axis=1) + PROJECTION_RADIUS])
+            # cells of PROJECTION_RADIUS: each holds the triangles within ~R..2R of it
+            self._grid = _TriangleGrid(self._tri_box[:, :3], self._tri_box[:, 3:], PROJECTION_RADIUS)
 
     def read(self, pairs) -> tuple[Contact, ...]:
         """The contacts of SignedDistancePairs (hand–object; others are ignored)."""
-        raw = []
         tol, piece_of, link_of = self.tol, self._piece_of, self._link_of
+        links, dists, pieces, points, sides = [], [], [], [], []
         for pair in pairs:
             dist = pair.distance
             if dist > tol:
                 continue
-            side = object_side(pair, piece_of)
-            if side is None:
-                continue
-            piece, other, p_OC, n_w = side
-            k = link_of.get(other)
+            id_B = pair.id_B.get_value()
+            piece = piece_of.get(id_B)
+            if piece is not None:  # the object is B (the distance engine asks hand first)
+                k, p_OC, flip = link_of.get(pair.id_A.get_value()), pair.p_BCb, True
+            else:  # SceneGraph's order is not promised: the object is A, or neither
+                id_A = pair.id_A.get_value()
+                piece = piece_of.get(id_A)
+                if piece is None:
+                    continue
+                k, p_OC, flip = link_of.get(id_B), pair.p_ACa, False
             if k is None:
                 continue
-            raw.append((k, dist, np.array(p_OC), piece, n_w))
-        if not raw:
+            links.append(k)
+            dists.append(dist)
+            pieces.append(piece)
+            points.append(p_OC)
+            sides.append((pair, flip))
+        if not links:
             return ()
-        found = []
+        p = np.array(points, dtype=float)
         if self.project:
-            qs, ns = self.on_mesh_batch(np.array([r[2] for r in raw]))
-        for i, (k, dist, p_OC, piece, n_w) in enumerate(raw):
-            if self.project and qs[i] is not None:
-                found.append((k, dist, qs[i], ns[i]))
-            else:
-                found.append((k, dist, p_OC, self.normal(piece, p_OC, n_w, dist)))
-        return self._merged(found)
+            q, n, found = self.on_mesh_batch(p)
+            if found.all():
+                return self._merged(links, dists, q, n)
+            rows = np.flatnonzero(~found)
+            q[rows] = p[rows]  # not projected: SceneGraph's witness point
+        else:
+            q, n, rows = p, np.empty_like(p), np.arange(len(p))
+        n[rows] = self._piece_normals(rows, pieces, p, dists, sides)
+        return self._merged(links, dists, q, n)
 
-    def _merged(self, found: list) -> tuple[Contact, ...]:
-        found.sort(key=lambda c: (c[0], c[1]))
+    def _merged(self, links: list, dists: list, q: np.ndarray, n: np.ndarray) -> tuple[Contact, ...]:
+        xyz = q.tolist()
+        found = sorted(range(len(links)), key=lambda i: (links[i], dists[i]))
         merged, merge2 = [], self.merge ** 2
-        for c in found:
-            if not any(m[0] == c[0] and float(np.sum((m[2] - c[2]) ** 2)) < merge2 for m in merged):
-                merged.append(c)
-        merged.sort(key=lambda c: (c[0], c[2][0], c[2][1], c[2][2]))
+        for i in found:
+            k, (x, y, z) = links[i], xyz[i]
+            for j in merged:
+                if links[j] == k:
+                    a, b, c = xyz[j]
+                    if (a - x) * (a - x) + (b - y) * (b - y) + (c - z) * (c - z) < merge2:
+                        break
+            else:
+                merged.append(i)
+        merged.sort(key=lambda i: (links[i], *xyz[i]))
         names = self.link_names
-        return tuple(Contact(p, n, names[k], float(dist)) for k, dist, p, n in merged)
+        return tuple(Contact(q[i], n[i], names[links[i]], float(dists[i])) for i in merged)
 
-    def normal(self, piece: int, p_OC: np.ndarray, n_witness: np.ndarray, dist: float) -> np.ndarray:
-        """Inward unit normal at the witness point p_OC of piece ``piece``."""
-        normals, offsets = self._planes[piece]
-        s = normals @ p_OC - offsets
-        active = np.flatnonzero(s >= s.max() - _ON_FACE)
-        n_face = normals[active[0]]
-        if active.size == 1 or bool(np.all(normals[active] @ n_face >= _COPLANAR)):
-            return -n_face  # interior of a face (or of coplanar faces)
-        if abs(dist) > 1e-6 and np.all(np.isfinite(n_witness)):
-            n = np.asarray(n_witness, dtype=float)
-            return n / np.linalg.norm(n)
-        n = -normals[active].sum(axis=0)  # edge/vertex at zero distance: mean of its faces
-        return n / np.linalg.norm(n)
+    def _piece_normals(self, rows, pieces: list, p: np.ndarray, dists: list, sides: list) -> np.ndarray:
+        """Inward unit normals (len(rows), 3) at the witness points p[rows] (module docstring):
+        one plane test per touched piece."""
+        out = np.empty((len(rows), 3))
+        groups: dict[int, list] = {}
+        for j, i in enumerate(rows.tolist()):
+            groups.setdefault(pieces[i], []).append(j)
+        corners = []  # (row, the faces it lies on) at an edge or a vertex of its piece
+        for piece, at in groups.items():
+            normals, offsets = self._planes[piece]
+            s = p[rows[at]] @ normals.T - offsets  # (r, faces): signed distance to each face plane
+            active = s >= s.max(axis=1, keepdims=True) - _ON_FACE  # the faces the point lies on
+            n_face = normals[active.argmax(axis=1)]  # the first of them
+            out[at] = -n_face  # the interior of a face (or of coplanar faces)
+            flat = ((n_face @ normals.T >= _COPLANAR) | ~active).all(axis=1)
+            if not flat.all():
+                corners += [(at[a], normals[active[a]]) for a in np.flatnonzero(~flat).tolist()]
+        if corners:
+            n_w = []
+            for j, _ in corners:
+                pair, flip = sides[int(rows[j])]
+                n_w.append(-pair.nhat_BA_W if flip else pair.nhat_BA_W)
+            n_w = np.array(n_w, dtype=float)
+            for c, (j, faces) in enumerate(corners):
+                if not (abs(dists[int(rows[j])]) > 1e-6 and np.isfinite(n_w[c]).all()):
+                    n_w[c] = -faces.sum(axis=0)  # at zero distance SceneGraph's direction is undefined
+            out[[j for j, _ in corners]] = n_w / np.sqrt(np.matmul(n_w[:, None, :], n_w[:, :, None]))[:, 0]
+        return out
 
     def on_mesh(self, p: np.ndarray):
         """Nearest point of the true mesh to p within PROJECTION_RADIUS and its inward normal,
         or (None, None)."""
-        q, n = self.on_mesh_batch(np.asarray(p, dtype=float).reshape(1, 3))
-        return q[0], n[0]
+        q, n, found = self.on_mesh_batch(np.asarray(p, dtype=float).reshape(1, 3))
+        return (q[0], n[0]) if found[0] else (None, None)
 
-    def on_mesh_batch(self, points: np.ndarray) -> tuple[list, list]:
-        """(nearest points, inward normals) for (n, 3) points; None where no face lies within
-        PROJECTION_RADIUS. The normal is the mean of the faces sharing the nearest point."""
-        grid, tri_n, R = self._grid, self._tri_n, PROJECTION_RADIUS
-        cand = [grid.candidates(p) for p in points]
-        counts = np.array([len(c) for c in cand])
-        out_q, out_n = [None] * len(points), [None] * len(points)
-        if not counts.any():
-            return out_q, out_n
-        tri = np.concatenate(cand)
-        owner = np.repeat(np.arange(len(points)), counts)
-        p = points[owner]
-        keep = np.abs(np.einsum("ij,ij->i", tri_n[tri], p) - self._tri_off[tri]) <= R  # the face's plane
-        keep &= np.all((self._tri_lo[tri] <= p) & (p <= self._tri_hi[tri]), axis=1)  # its box
+    def on_mesh_batch(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest points of the true mesh to (n, 3) points within PROJECTION_RADIUS and the
+        inward normals there (the mean of the faces sharing the nearest point).
+
+        Returns:
+            (q (n, 3), normals (n, 3), found (n,) bool); rows that are not ``found`` (no face
+            within PROJECTION_RADIUS) hold NaN.
+        """
+        n_pts, R = len(points), PROJECTION_RADIUS
+        out_q, out_n = np.full((n_pts, 3), np.nan), np.full((n_pts, 3), np.nan)
+        found = np.zeros(n_pts, dtype=bool)
+        tri, owner = self._grid.candidates(points)
+        p, box = points[owner], self._tri_box[tri]
+        keep = np.abs(np.einsum("ij,ij->i", self._tri_n[tri], p) - self._tri_off[tri]) <= R  # its plane
+        keep &= np.all((box[:, :3] <= p) & (p <= box[:, 3:]), axis=1)  # its box
         tri, owner, p = tri[keep], owner[keep], p[keep]
         if not len(tri):
-            return out_q, out_n
+            return out_q, out_n, found
         q = trimesh.triangles.closest_point(self._tris[tri], p)
         d = np.sqrt(((q - p) ** 2).sum(axis=1))
-        bounds = np.searchsorted(owner, np.arange(len(points) + 1))
-        for i in range(len(points)):
-            a, b = bounds[i], bounds[i + 1]
-            if a == b:
-                continue
-            di = d[a:b]
-            j = int(di.argmin())
-            best = float(di[j])
-            if best > R:
-                continue
-            n = -tri_n[tri[a:b][di <= best + 1e-9]].sum(axis=0)
-            out_q[i], out_n[i] = q[a + j], n / np.linalg.norm(n)
-        return out_q, out_n
+        # owner is sorted: one segment of candidate faces per point that has any
+        start = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        seg = np.cumsum(np.r_[False, owner[1:] != owner[:-1]])
+        best = np.minimum.reduceat(d, start)[seg]  # each candidate's point's least distance
+        local = np.where(d == best, np.arange(len(d)) - start[seg], len(d))
+        first = start + np.minimum.reduceat(local, start)  # each point's first nearest face
+        ok = ~(best[start] > R)
+        near = np.flatnonzero(d <= best + 1e-9)  # the faces sharing the nearest point
+        a = np.searchsorted(seg[near], np.arange(len(start)))
+        b = np.append(a[1:], len(near))
+        n = self._tri_n[tri[near[a]]] + 0.0  # a sum of one face (0.0 + -0.0 is 0.0)
+        for i in np.flatnonzero((b - a > 1) & ok):
+            n[i] = self._tri_n[tri[near[a[i]:b[i]]]].sum(axis=0)
+        n = -n[ok]
+        has = owner[start[ok]]
+        out_q[has] = q[first[ok]]
+        out_n[has] = n / np.sqrt(np.matmul(n[:, None, :], n[:, :, None]))[:, 0]  # as np.linalg.norm
+        found[has] = True
+        return out_q, out_n, found
