@@ -43,8 +43,6 @@ __all__ = ["DistanceEngine", "sphere_sweep"]
 
 #: After this many pair queries for one geometry, its bounds are tightened by sphere gaps.
 _REFRESH = 2
-#: Scenes with at most this many pieces are queried pair by pair without sphere pruning.
-_FEW = 1
 #: [m] a hand pair this deep in the open hand is left out of that closing.
 _OVERLAP = 1e-6
 
@@ -113,7 +111,7 @@ class DistanceEngine:
         env_c, env_r = piece_spheres([p for env in scene.environment for p in env.pieces])
         self.fixed_c = np.vstack([scene.piece_centres, env_c])
         self.fixed_r = np.concatenate([scene.piece_radii, env_r])
-        self.few = len(self.fixed_ids) <= _FEW
+        self.one = len(self.fixed_ids) == 1
         G, P = len(geoms), len(self.fixed_ids)
         self.key = np.full((G, P), -math.inf)
         self.moved = np.zeros(G)
@@ -200,13 +198,12 @@ class DistanceEngine:
         self.moved_at_set[hs] = 0.0
         self._refreshed[hs] = 0.0
         c_all = self.centres(range(len(self.geoms))) if self.self_pairs else None
-        if not self.few:
-            c = self.centres(hs) if c_all is None else c_all[hs]
-            diff = c[:, None, :] - self.fixed_c
-            rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
-            rows -= self.fixed_r
-            rows -= self.radius[hs][:, None]
-            self.key[hs] = rows
+        c = self.centres(hs) if c_all is None else c_all[hs]
+        diff = c[:, None, :] - self.fixed_c
+        rows = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff))
+        rows -= self.fixed_r
+        rows -= self.radius[hs][:, None]
+        self.key[hs] = rows
         if self.self_pairs:
             a = np.array([p[0] for p in self.self_pairs])
             b = np.array([p[1] for p in self.self_pairs])
@@ -369,10 +366,14 @@ class DistanceEngine:
         ids = self.fixed_ids
         g = self.geoms[h]
         pair = self._pair
-        if self.few:
-            if len(ids) == 1:
-                return pair(g, ids[0]).distance
-            return min([pair(g, f).distance for f in ids]) if ids else math.inf
+        if self.one:  # one piece: its cached bound, else the query
+            m = self.moved[h]
+            bound = self.key[h, 0] - m
+            if bound >= need:
+                return float(bound)
+            v = pair(g, ids[0]).distance
+            self.key[h, 0] = v + m
+            return v
         key, m, best = self.key[h], float(self.moved[h]), math.inf
         refresh = m > self._refreshed[h]  # sphere gaps would be tighter than the decayed bounds
         while True:
@@ -407,7 +408,7 @@ class DistanceEngine:
         ids, geoms, n_obj, pair = self.fixed_ids, self.geoms, self.n_obj, self._pair
         for h in hs:
             g = geoms[h]
-            ks = range(len(ids)) if self.few else np.flatnonzero(self.key[h] <= tol + self.moved[h]).tolist()
+            ks = np.flatnonzero(self.key[h] <= tol + self.moved[h]).tolist()
             for k in ks:
                 r = pair(g, ids[k])
                 if r.distance <= tol:
