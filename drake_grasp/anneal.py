@@ -51,6 +51,15 @@ exp(-(E_i - E) / (K T)) (the "biased die"); ``iters_per_temperature`` is then un
   cost ends the search early; the interrupted evaluation is discarded and the best point so
   far returned, with ``stopped_early=True``.
 
+**Lazy costs.** A cost may return, instead of a float, an object with ``at_least(level) ->
+bool`` (True only if its value is surely ≥ level, from a cheap bound) and ``__float__`` (the
+exact value, computed on demand). The search then asks for the exact value only where it
+decides something: a new best (unless the value is surely ≥ the best so far) and a Metropolis
+move (unless it is surely uphill and surely above the level the uniform draw u rejects,
+current - K T ln u). Every decision, and every random draw, is the one the exact values would
+give, so the walk is the same, seed for seed; the planner's r_ball objective uses this to skip
+qhull for postures that cannot change the walk (:mod:`drake_grasp.quality`).
+
 **Neighbours** (GSL's user-supplied ``take_step``): every coordinate moves by a uniform step in
 ±``step_size`` × (upper - lower); periodic coordinates wrap around, the others are reflected at
 the bounds, so every proposal is inside the box. GSL's own example ``take_step`` draws
@@ -255,13 +264,13 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
     k_b = params.boltzmann
     evaluations = 0
 
-    def evaluate(point: np.ndarray) -> float:
+    def evaluate(point: np.ndarray):
         nonlocal evaluations
         if should_stop is not None and should_stop():
             raise _Stop
-        value = float(cost(point.copy()))
-        if math.isnan(value):
-            raise InputError(f"cost returned NaN at x = {point.tolist()}")
+        value = cost(point.copy())
+        if not hasattr(value, "at_least"):  # a lazy cost is checked when it is resolved
+            value = _exact(value, point)
         evaluations += 1
         return value
 
@@ -274,13 +283,16 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
     def step(current: float) -> float:
         return params.step_size if math.isfinite(current) else params.infeasible_step_size
 
-    def consider(point: np.ndarray, value: float) -> None:
+    def consider(point: np.ndarray, value) -> None:
         nonlocal best_x, best_cost
+        if _surely_at_least(value, best_cost):
+            return
+        value = _exact(value, point)
         if value < best_cost:
             best_x, best_cost = point.copy(), value
 
     try:
-        current_cost = initial_cost = evaluate(x)
+        current_cost = initial_cost = _exact(evaluate(x), x)
         consider(x, current_cost)
         for level in range(1, params.iterations + 1):
             accepted = 0
@@ -290,14 +302,14 @@ def anneal(cost: Callable[[np.ndarray], float], lower, upper, rng: np.random.Gen
                     value = evaluate(candidate)
                     consider(candidate, value)
                     if _metropolis_accepts(current_cost, value, k_b * temperature, rng):
-                        x, current_cost = candidate, value
+                        x, current_cost = candidate, _exact(value, candidate)
                         accepted += 1
             else:
                 candidates, values = [], []
                 step_now = step(current_cost)
                 for _ in range(params.tries_per_step - 1):
                     candidate = propose(x, lower, upper, periodic, step_now, rng)
-                    value = evaluate(candidate)
+                    value = _exact(evaluate(candidate), candidate)  # the die weighs every value
                     consider(candidate, value)
                     candidates.append(candidate)
                     values.append(value)
@@ -330,12 +342,44 @@ def _record(history, callback, level, temperature, best_cost, current_cost, eval
         callback(record)
 
 
-def _metropolis_accepts(current: float, new: float, kt: float, rng: np.random.Generator) -> bool:
-    """GSL's rule: downhill always; uphill with probability exp(-ΔE/kT); ∞ - ∞ counts as 0."""
-    if new < current:
-        return True
+def _exact(value, point) -> float:
+    """The float value of a cost (a lazy one resolved); InputError for NaN."""
+    value = float(value)
+    if math.isnan(value):
+        raise InputError(f"cost returned NaN at x = {np.asarray(point).tolist()}")
+    return value
+
+
+def _surely_at_least(value, level: float) -> bool:
+    """Whether a lazy cost is surely ≥ level without resolving it (False for a float)."""
+    return hasattr(value, "at_least") and bool(value.at_least(level))
+
+
+#: A lazy cost is rejected without its value only if it is surely above the rejection level
+#: by this much (relative), so that exp's last-ulp rounding cannot turn the decision.
+_REJECT_MARGIN = 1e-9
+
+
+def _metropolis_accepts(current: float, new, kt: float, rng: np.random.Generator) -> bool:
+    """GSL's rule: downhill always; uphill with probability exp(-ΔE/kT); ∞ - ∞ counts as 0.
+
+    ``new`` may be a lazy cost (module docstring): it is resolved unless it is surely uphill
+    and surely rejected by the draw, which is the draw the exact value would get.
+    """
+    if not _surely_at_least(new, current):
+        new = float(new)
+        if new < current:
+            return True
+    # new >= current: an uphill (or equal) move, one draw, as with the exact value
+    u = rng.uniform()
+    if hasattr(new, "at_least"):
+        if u > 0.0:
+            level = current - kt * math.log(u)  # new >= level  =>  u >= exp(-(new - current)/kT)
+            if new.at_least(level + _REJECT_MARGIN * (abs(current) + abs(level) + kt)):
+                return False
+        new = float(new)
     delta = 0.0 if new == current else new - current  # also ∞ == ∞
-    return bool(rng.uniform() < math.exp(-delta / kt))
+    return bool(u < math.exp(-delta / kt))
 
 
 def _biased_die(values: list[float], kt: float, rng: np.random.Generator) -> int:

@@ -19,30 +19,20 @@ convex along an edge, so a locally increasing edge increases to its end). It sto
 vertex no edge improves: a facet of the hull that is a local minimum of the facet distance,
 usually the nearest one. Every step keeps y in P°, and the value returned is the support
 function h(y / |y|) evaluated afresh, so it is an upper bound whatever the rounding.
-It costs a few tens of microseconds at m = 8, against milliseconds for qhull, and equals
-r_ball on most grasps (``benchmarks/results/r_ball_cost.md``).
+It costs a tenth of qhull's time or less at m = 8 (much less with a threshold to get
+under), and equals r_ball on about half the grasps of a real search, a local optimum above
+it on the others (``benchmarks/results/r_ball_cost.md``).
 
 **Only when it matters** (:func:`r_ball_if_above`): a search that keeps the grasp of greatest
 r_ball needs r_ball exactly only for grasps that may beat a threshold; the others are ruled
-out by the bound, exactly (None guarantees r_ball <= threshold). In the planner, call
-``r_ball_if_above(w, threshold)`` where ``r_ball(w)`` is called for each FC grasp, with:
+out by the bound, exactly (None guarantees r_ball <= threshold). The planner goes further
+(:class:`drake_grasp.quality.PostureRBall`): a posture's cost is lazy, its grasps' bounds are
+tightened only as far as a decision needs, and qhull runs only where the annealer's walk or
+the search's best depends on the exact value (:mod:`drake_grasp.anneal`, "Lazy costs"), with
+the facet normals of the last hull (:func:`r_ball_facets`) as starting directions for the
+next bounds. The walk and the best grasp are those of r_ball for every grasp, seed for seed.
 
-* threshold = the best r_ball of the current Algorithm 2 run (back-off loop) so far, 0 for
-  its first FC grasp. The run's best grasp and its r_ball are exactly what r_ball for every
-  grasp gives, so the annealer sees the same costs and the search is unchanged, seed for
-  seed. This leaves about one qhull call per run that has an FC grasp.
-* threshold = max(that, r_cur + K·T·ln u), u being the uniform number Metropolis compares
-  with, drawn *before* the evaluation, r_cur the current point's r_ball, K T the Boltzmann
-  constant times the temperature: a run whose r_ball cannot reach it is rejected whatever
-  its value (and cannot be a new best, since r_cur + K·T·ln u <= r_cur <= best). This is the
-  same Metropolis chain, but it draws u for every move instead of only uphill ones, so it
-  changes the random stream (results, not their distribution).
-* threshold = max(that, the best r_ball of the search so far) rules out the most, but a run
-  all of whose grasps are ruled out then has no exact value for the annealer: a search that
-  does this must give it another value (e.g. ``r_ball_upper_bound``), which changes the
-  walk, though not the exactness of the best r_ball it reports.
-
-``benchmarks/r_ball_cost.py`` replays the three on real searches (qhull calls avoided, time).
+``benchmarks/r_ball_cost.py`` measures what each strategy costs in real searches.
 """
 
 from __future__ import annotations
@@ -54,7 +44,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from drake_grasp.errors import InputError
 
-__all__ = ["r_ball", "r_ball_if_above", "r_ball_upper_bound"]
+__all__ = ["r_ball", "r_ball_facets", "r_ball_if_above", "r_ball_upper_bound"]
 
 #: qhull's joggle (``QJ``) moves the hull's facets by ~1e-10 (wrench units) at most here; a
 #: bound on the exact hull is inflated by this, relative to the largest wrench coordinate,
@@ -101,16 +91,28 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
         The radius in wrench units (force units and torque / radius), 0.0 when the origin
         is not strictly inside the hull or the wrenches do not span 6-D.
     """
-    w = check_wrenches(wrenches)
+    return r_ball_facets(wrenches, qhull_options=qhull_options, tol=tol)[0]
+
+
+def r_ball_facets(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7,
+                  validate: bool = True) -> tuple[float, np.ndarray | None]:
+    """:func:`r_ball` and the hull's unit facet normals, (6, F) (None without a hull).
+
+    The normals are good directions for :func:`r_ball_upper_bound` on a similar wrench set
+    (the next back-off step of a grasp): the support function along the nearest facet's
+    normal of one hull is usually close to the other's r_ball.
+    """
+    w = check_wrenches(wrenches) if validate else wrenches
     if w.shape[0] < 7:
-        return 0.0
+        return 0.0, None
     try:
         hull = ConvexHull(w, qhull_options=qhull_options)
     except QhullError:
-        return 0.0
+        return 0.0, None
     # equations: [unit normal, offset] with normal·x + offset <= 0 inside
-    depth = -float(hull.equations[:, -1].max())
-    return depth if depth > tol else 0.0
+    equations = hull.equations
+    depth = -float(equations[:, -1].max())
+    return (depth if depth > tol else 0.0), np.ascontiguousarray(equations[:, :6].T)
 
 
 def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=None, max_steps: int = 30,

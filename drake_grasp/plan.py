@@ -120,8 +120,9 @@ CONTACT_MODELS = ("point", "patch")  # drake_grasp.grasping.CONTACT_MODELS (no D
 SCENE_HTML = "scene.html"
 
 #: ``on_step(iteration, grasp, best)``: after each simulated starting posture, with the
-#: SA iteration (0 for the initial posture), the grasp it produced (None if none) and the best
-#: grasp so far (None until one is FC). drake_grasp.viz.SearchRecorder has this signature.
+#: SA iteration (0 for the initial posture), the grasp it produced (its best FC grasp, or its
+#: first FC grasp when it could not beat the best and its exact best was not needed; None if
+#: none) and the best grasp so far (None until one is FC). drake_grasp.viz.SearchRecorder has this signature.
 OnStep = Callable[[int, object, object], None]
 
 
@@ -423,13 +424,16 @@ class _Search:
                 cost = self.grasp_cost(grasp)
                 if math.isfinite(cost):
                     self.on_grasp(grasp, cost, x_sp)
-        best, cost = self.quality.best(outcome.grasps, self.setting)
+        # exact when the posture may beat the best; else maybe a lazy cost the annealer
+        # resolves only if its walk needs it (quality.RBall, anneal's "Lazy costs")
+        best, cost = self.quality.best(outcome.grasps, self.setting, unless_at_least=self.best_cost)
         if self.on_best is not None and best is not None:
             self.on_best(best, cost, x_sp)
-        if cost < self.best_cost:
+        if best is not None and cost < self.best_cost:
             self.best, self.best_x, self.best_cost = best, x_sp.copy(), cost
         if self.on_step is not None:
-            shown = best if best is not None else (outcome.grasps[0] if outcome.grasps else None)
+            shown = best if best is not None else next(
+                (g for g in outcome.grasps if g.force_closure), outcome.grasps[0] if outcome.grasps else None)
             self.on_step(iteration, shown, self.best)
         return cost
 

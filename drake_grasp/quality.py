@@ -5,8 +5,11 @@ A :class:`Quality` has a ``name`` (the CLI's ``--objective`` value and result.js
 Ferrari–Canny r_ball), a ``label`` for plots, and turns a simulated grasp into a value and the
 value into the cost the simulated annealing minimizes. A grasp that is not in force closure
 has no value (None) and cost +inf, whatever the quality. The simulator evaluates Q_LP (the FC
-test, Algorithm 1) for every grasp it closes; a search picks its best grasp with
-:meth:`Quality.best`, the first best in loop order on ties.
+test, Algorithm 1) for every grasp it closes; a search picks each posture's best grasp with
+:meth:`Quality.best`, the first best in loop order on ties. Given the search's best cost so
+far, a quality may answer a posture that surely cannot beat it with a lazy cost, which the
+annealer resolves only if its walk needs it (:class:`PostureRBall` for r_ball, whose qhull
+is the search's costliest evaluation; Q_LP is always exact, the simulator computed it).
 
 Add a metric by subclassing :class:`Quality` and listing an instance in :data:`QUALITIES`.
 """
@@ -22,7 +25,7 @@ import numpy as np
 
 from drake_grasp.errors import InputError
 
-__all__ = ["Quality", "QLP", "RBall", "WrenchSetting", "QUALITIES", "OBJECTIVES", "get_quality"]
+__all__ = ["Quality", "QLP", "RBall", "PostureRBall", "WrenchSetting", "QUALITIES", "OBJECTIVES", "get_quality"]
 
 
 @dataclass(frozen=True)
@@ -57,8 +60,18 @@ class Quality(abc.ABC):
             return None
         return float(cost) if self.sense == "min" else -float(cost)
 
-    def best(self, grasps: Sequence, setting: WrenchSetting):
-        """(grasp, cost) of the best FC grasp (first on ties), or (None, +inf)."""
+    def best(self, grasps: Sequence, setting: WrenchSetting, *, unless_at_least: float | None = None):
+        """(grasp, cost) of the best FC grasp (first on ties), or (None, +inf).
+
+        Args:
+            grasps: a posture's grasps (Algorithm 2's back-off loop), in loop order.
+            setting: how contacts become wrenches.
+            unless_at_least: a cost (the search's best so far). A quality that can bound its
+                cost cheaply may then, when the best's cost is surely ≥ it, return (None, a lazy
+                cost): an object with ``at_least(level)`` and ``__float__`` (the exact cost,
+                computed when asked) that :func:`drake_grasp.anneal.anneal` resolves only
+                where its walk needs it. The default quality always answers exactly.
+        """
         best, best_cost = None, math.inf
         for g in grasps:
             if not g.force_closure:
@@ -116,12 +129,21 @@ def r_ball_of(grasp, setting: WrenchSetting) -> float:
 class RBall(Quality):
     """The Ferrari–Canny radius r_ball of the primitive wrenches: higher is better.
 
-    :meth:`best` needs r_ball exactly only for a grasp that may beat the best of the list so
-    far: it asks :func:`drake_grasp.metrics.r_ball_if_above` with that threshold, which rules
-    the others out by an exact upper bound (no qhull) and runs qhull for the rest. The best
-    grasp and its value are those of r_ball for every grasp (first on ties), so a search that
-    minimizes this cost walks the same way, seed for seed; only the grasps it computed carry
-    a cached ``r_ball``.
+    Exact r_ball needs a 6-D convex hull (qhull, ~1-3 ms); the search asks for it sparingly,
+    through :class:`PostureRBall`, and always gets the value qhull gives:
+
+    * a posture's best needs r_ball only for the grasps that may beat the best of the posture
+      found so far: the others are ruled out by an exact upper bound
+      (:func:`drake_grasp.metrics.r_ball_upper_bound`, no qhull), taking the grasps in
+      decreasing order of their bound, so that the first exact value usually rules out the
+      rest (first on ties, as for r_ball of every grasp);
+    * with ``unless_at_least`` (the search's best cost), a posture whose bounds show it cannot
+      beat the search's best is returned as a lazy cost: the annealer resolves it only when its
+      Metropolis test needs it (:mod:`drake_grasp.anneal`, "Lazy costs").
+
+    A search minimizing this cost walks as it would with r_ball of every FC grasp, seed for
+    seed, and its best grasp and r_ball are the same; only the grasps whose r_ball was computed
+    carry a cached ``r_ball``.
     """
 
     name, sense, label = "r_ball", "max", "r_ball (higher is better)"
@@ -131,27 +153,187 @@ class RBall(Quality):
             return None
         return r_ball_of(grasp, setting)
 
-    def best(self, grasps: Sequence, setting: WrenchSetting):
-        from drake_grasp.metrics import r_ball_if_above
+    def best(self, grasps: Sequence, setting: WrenchSetting, *, unless_at_least: float | None = None):
+        posture = PostureRBall(grasps, setting)
+        if posture.empty:
+            return None, math.inf
+        if unless_at_least is not None and posture.at_least(unless_at_least):
+            return None, posture
+        return posture.resolve()
+
+
+class PostureRBall:
+    """The r_ball cost of a posture (-max r_ball over its FC grasps), computed only as far as asked.
+
+    Each FC grasp keeps an upper bound on its r_ball, tightened on demand (the support function
+    along fixed directions first, then the climb of :func:`~drake_grasp.metrics.r_ball_upper_bound`
+    with the threshold in question), and its exact value once qhull gave it. The bounds are
+    on qhull's joggled value: the bound of the exact hull plus
+    :data:`~drake_grasp.metrics.JOGGLE_SLACK` × max |w|.
+
+    A lazy cost for :func:`drake_grasp.anneal.anneal`: :meth:`at_least` answers from the
+    bounds, ``float()`` resolves the exact cost.
+    """
+
+    def __init__(self, grasps: Sequence, setting: WrenchSetting):
+        from drake_grasp.metrics import JOGGLE_SLACK, r_ball_upper_bound
+
+        self.grasps = [g for g in grasps if g.force_closure]
+        self.empty = not self.grasps
+        self._wrenches, self._slack, self._upper, self._exact = [], [], [], []
+        for g in self.grasps:
+            cached = getattr(g, "r_ball", None)
+            if cached is not None or len(g.contacts) == 0:
+                value = 0.0 if cached is None else float(cached)
+                self._wrenches.append(None)
+                self._slack.append(0.0)
+                self._upper.append(value)
+                self._exact.append(value)
+                continue
+            w = _wrenches(g, setting)
+            slack = JOGGLE_SLACK * float(np.abs(w).max())
+            self._wrenches.append(w)
+            self._slack.append(slack)
+            self._upper.append(r_ball_upper_bound(w, max_steps=0, validate=False) + slack)
+            self._exact.append(None)
+        self._level = [0] * len(self.grasps)  # the next climb to try (_climb)
+        self._resolved = None  # (grasp, cost) once resolved
+
+    def _at_most(self, k: int, t: float) -> bool:
+        """Whether grasp k's r_ball is surely <= t (tightening its bound if it can)."""
+        if self._exact[k] is not None:
+            return self._exact[k] <= t
+        if self._upper[k] <= t:
+            return True
+        if t < _TOL:  # at most 0 is ruled out by the fixed directions alone
+            return False
+        self._climb(k, t)
+        return self._upper[k] <= t
+
+    def _climb(self, k: int, t: float) -> None:
+        """Tightens grasp k's bound (no qhull), stopping once it is <= t.
+
+        The climbs, in order, each tried only if the ones before ended above t: from the best
+        of the fixed directions and the facet normals of the last hull qhull built for this
+        objective (the last grasp resolved: usually a neighbouring back-off step or posture,
+        whose nearest facets are close to this one's), then from the next
+        :data:`_EXTRA_STARTS` best fixed directions, one climb each. A climb that ended above
+        t went to its end (a lower t climbs to the same bound), so it is not tried again.
+        """
+        from drake_grasp.metrics import _DIRECTIONS, r_ball_upper_bound
+
+        w, slack = self._wrenches[k], self._slack[k]
+        while self._level[k] < _LEVELS and self._upper[k] > t:
+            if self._level[k] == 0:
+                bound = r_ball_upper_bound(w, threshold=t + slack, directions=_starts(), validate=False)
+            else:
+                support = (w @ _DIRECTIONS).max(axis=0)
+                bound = min(r_ball_upper_bound(w, threshold=t + slack, directions=_DIRECTIONS[:, [j]],
+                                               validate=False)
+                            for j in np.argsort(support)[1:1 + _EXTRA_STARTS])
+            self._upper[k] = min(self._upper[k], bound + slack)
+            if self._upper[k] <= t:
+                break
+            self._level[k] += 1  # this climb went to its end
+
+    def _climb_once(self, k: int) -> None:
+        """The first climb of grasp k, to its end."""
+        from drake_grasp.metrics import r_ball_upper_bound
+
+        bound = r_ball_upper_bound(self._wrenches[k], directions=_starts(), validate=False)
+        self._upper[k] = min(self._upper[k], bound + self._slack[k])
+        self._level[k] = 1
+
+    def at_least(self, level: float) -> bool:
+        """Whether the cost is surely >= level, i.e. every FC grasp's r_ball <= -level."""
+        if self._resolved is not None:
+            return self._resolved[1] >= level
+        t = -level
+        if not t >= 0.0:  # r_ball >= 0: the cost is <= 0 < level (or level = +inf)
+            return False
+        order = sorted(range(len(self.grasps)), key=lambda k: -self._upper[k])
+        return all(self._at_most(k, t) for k in order)
+
+    def resolve(self):
+        """(best FC grasp, cost): the greatest r_ball, first in loop order on ties.
+
+        Best first: take the grasp of greatest bound that may still beat the best so far; if
+        its bound is only the fixed directions', climb it (no qhull), else run qhull. The
+        grasps left are those whose bound shows they cannot beat the best.
+        """
+        if self._resolved is not None:
+            return self._resolved
+        if self.empty:
+            self._resolved = (None, math.inf)
+            return self._resolved
+        from drake_grasp.metrics import r_ball_facets
 
         best, best_value = None, -math.inf
-        for g in grasps:
-            if not g.force_closure:
+        for k, value in enumerate(self._exact):  # values cached on the grasps: no qhull
+            if value is not None and value > best_value:
+                best, best_value = k, value
+
+        def may_beat(k: int) -> bool:  # above best_value, or equal to it and earlier
+            upper = self._upper[k]
+            return best is None or upper > best_value or (upper == best_value and k < best)
+
+        while True:
+            top = None
+            for k in range(len(self.grasps)):
+                if self._exact[k] is None and may_beat(k) and (top is None or self._upper[k] > self._upper[top]):
+                    top = k
+            if top is None:
+                break
+            if best is not None and self._level[top] < _LEVELS and self._upper[top] > _TOL:
+                # another grasp is the best so far: try to rule this one out without qhull
+                self._climb(top, max(best_value, _TOL))
+                if not may_beat(top):
+                    continue
+                self._level[top] = _LEVELS
+            elif best is None and self._level[top] == 0 and self._upper[top] > _TOL:
+                self._climb_once(top)  # the first: one climb, to order the grasps
                 continue
-            v = getattr(g, "r_ball", None)
-            if v is None:
-                if len(g.contacts) == 0:
-                    v = 0.0
-                else:
-                    # the first FC grasp: -inf, so r_ball_if_above always answers (0.0 cheaply
-                    # when the bound is 0); later ones: None means r_ball <= best, no change
-                    v = r_ball_if_above(_wrenches(g, setting), best_value, validate=False)
-                    if v is None:
-                        continue
-                    _cache(g, float(v))
-            if v > best_value:
-                best, best_value = g, float(v)
-        return best, self.cost(best_value if best is not None else None)
+            if self._upper[top] <= _TOL:
+                value = 0.0
+            else:
+                value, normals = r_ball_facets(self._wrenches[top], tol=_TOL, validate=False)
+                _remember(normals)
+            self._exact[top] = self._upper[top] = value
+            _cache(self.grasps[top], value)
+            if best is None or value > best_value or (value == best_value and top < best):
+                best, best_value = top, value
+        self._resolved = (self.grasps[best], -best_value)
+        return self._resolved
+
+    def __float__(self) -> float:
+        return float(self.resolve()[1])
+
+    def __repr__(self) -> str:
+        state = f"cost={self._resolved[1]!r}" if self._resolved is not None else "unresolved"
+        return f"PostureRBall({len(self.grasps)} FC grasps, {state})"
+
+
+#: The climbs :meth:`PostureRBall._climb` tries per grasp, and the extra fixed starts of the last.
+_LEVELS, _EXTRA_STARTS = 2, 3
+#: The fixed directions and the facet normals of the last hull qhull built for the r_ball
+#: objective, (6, 64 + F): where the bounds start. Only their speed depends on it, never a value.
+_WARM: list = [None]
+
+
+def _starts() -> np.ndarray:
+    from drake_grasp.metrics import _DIRECTIONS
+
+    return _DIRECTIONS if _WARM[0] is None else _WARM[0]
+
+
+def _remember(normals) -> None:
+    from drake_grasp.metrics import _DIRECTIONS
+
+    if normals is not None:
+        _WARM[0] = np.ascontiguousarray(np.hstack([_DIRECTIONS, normals]))
+
+#: r_ball reports hull depths up to this as 0 (:func:`drake_grasp.metrics.r_ball`'s tol).
+_TOL = 1e-7
 
 
 #: Every quality, by name.

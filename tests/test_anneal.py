@@ -330,3 +330,80 @@ def test_bad_infeasible_step():
         with pytest.raises(InputError, match="infeasible_step_size"):
             anneal(bowl, np.zeros(2), np.ones(2), np.random.default_rng(0),
                    AnnealingParams(infeasible_step_size=value))
+
+
+class LazyCost:
+    """A lazy cost (anneal's protocol): at_least from a lower bound, float() the exact value."""
+
+    def __init__(self, value, lower, log):
+        self.value, self.lower, self.log = value, lower, log
+        self.resolved = False
+
+    def at_least(self, level):
+        return self.resolved and self.value >= level or self.lower >= level
+
+    def __float__(self):
+        if not self.resolved:
+            self.resolved = True
+            self.log.append(self.value)
+        return float(self.value)
+
+
+def lazy(f, rng_bound, log, always_loose=False):
+    """f as lazy costs whose bounds are below the value by a random gap (sometimes none)."""
+    def cost(x):
+        value = f(x)
+        gap = rng_bound.exponential(0.05)
+        if not always_loose and rng_bound.uniform() < 0.3:
+            gap = 0.0
+        return LazyCost(value, value - gap, log)
+    return cost
+
+
+@pytest.mark.parametrize("variant", ["solve", "many"])
+def test_lazy_costs_walk_exactly_as_the_exact_ones(variant):
+    # the same decisions and draws: same history, best and final point; fewer exact values
+    params = AnnealingParams(variant=variant, iterations=40, initial_temperature=0.05)
+    f = multimodal(np.array([0.2, 0.5, 0.8]), 3)
+    exact = anneal(f, np.zeros(3), np.ones(3), np.random.default_rng(3), params)
+    resolved = []
+    result = anneal(lazy(f, np.random.default_rng(9), resolved), np.zeros(3), np.ones(3),
+                    np.random.default_rng(3), params)
+    assert result.history == exact.history
+    np.testing.assert_array_equal(result.best_x, exact.best_x)
+    np.testing.assert_array_equal(result.current_x, exact.current_x)
+    assert result.best_cost == exact.best_cost and result.evaluations == exact.evaluations
+    if variant == "solve":
+        assert 0 < len(resolved) < 0.8 * result.evaluations  # rejected ones mostly unresolved
+    else:
+        assert len(resolved) == result.evaluations  # the biased die weighs every value
+
+
+def test_a_lazy_cost_is_resolved_for_a_possible_best_or_downhill_move():
+    # bounds that say nothing (-inf): every value is needed, and the walk is still the same
+    f = multimodal(np.array([0.4, 0.6]), 2)
+    exact = anneal(f, np.zeros(2), np.ones(2), np.random.default_rng(5), AnnealingParams(iterations=10))
+    resolved = []
+
+    def cost(x):
+        return LazyCost(f(x), -math.inf, resolved)
+
+    result = anneal(cost, np.zeros(2), np.ones(2), np.random.default_rng(5), AnnealingParams(iterations=10))
+    assert result.history == exact.history and len(resolved) == result.evaluations
+
+
+def test_metropolis_with_a_lazy_cost_draws_and_decides_as_with_the_value():
+    rng_cases = np.random.default_rng(11)
+    unresolved = 0
+    for _ in range(3000):
+        current = float(rng_cases.normal())
+        new = current + float(rng_cases.normal(scale=0.3))
+        kt = float(rng_cases.uniform(0.01, 0.5))
+        lower = new - float(rng_cases.exponential(0.1)) * (rng_cases.uniform() < 0.7)
+        seed = int(rng_cases.integers(1 << 30))
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        cost = LazyCost(new, lower, [])
+        assert _metropolis_accepts(current, cost, kt, a) == _metropolis_accepts(current, new, kt, b)
+        assert a.uniform() == b.uniform()  # the same number of draws
+        unresolved += not cost.resolved
+    assert unresolved > 300  # some rejections needed no value

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import contact_frames, primitive_wrenches
 from drake_grasp.errors import InputError
-from drake_grasp.metrics import JOGGLE_SLACK, r_ball, r_ball_if_above, r_ball_upper_bound
+from drake_grasp.metrics import JOGGLE_SLACK, r_ball, r_ball_facets, r_ball_if_above, r_ball_upper_bound
 
 
 
@@ -163,3 +163,17 @@ def test_bound_inputs_are_checked():
         r_ball_upper_bound(np.zeros((10, 5)))
     with pytest.raises(InputError):
         r_ball_if_above(np.full((10, 6), np.nan), 0.1)
+
+
+def test_r_ball_facets_gives_r_ball_and_the_hull_s_unit_normals():
+    rng = np.random.default_rng(25)
+    for _ in range(60):
+        w = random_wrenches(rng)
+        value, normals = r_ball_facets(w)
+        assert value == r_ball(w)
+        assert normals.shape[0] == 6 and np.allclose(np.linalg.norm(normals, axis=0), 1.0)
+        support = (w @ normals).max(axis=0)  # h(u) along every facet normal
+        if value > 0:  # the nearest facet's normal gives r_ball as its support (the climb's start)
+            assert support.min() == pytest.approx(value, rel=1e-6)
+            assert r_ball_upper_bound(w, directions=normals, max_steps=0) == pytest.approx(value, rel=1e-6)
+    assert r_ball_facets(np.eye(6)) == (0.0, None)  # too few points: no hull

@@ -576,15 +576,23 @@ def test_two_workers_real_simulation(tmp_path):
     assert [r.cost for r in again.top] == [r.cost for r in two.top]
 
 
-def test_r_ball_pruning_keeps_the_search_and_its_best_exact():
-    """Bound-pruned r_ball (each posture's best only) walks as r_ball for every FC grasp does."""
+def test_r_ball_pruning_keeps_the_search_and_its_best_exact(monkeypatch):
+    """Bound-pruned, lazy r_ball walks as r_ball for every FC grasp does."""
+    import drake_grasp.metrics as metrics
     from drake_grasp.metrics import r_ball
-    from drake_grasp.quality import WrenchSetting, _wrenches
+    from drake_grasp.quality import RBall, WrenchSetting, _wrenches
 
-    config = plan_module.PlanConfig("cube", iterations=2, seed=1, objective="r_ball")
+    config = plan_module.PlanConfig("cube", iterations=3, seed=1, objective="r_ball")
+    hulls = []
+    original = metrics.r_ball_facets
+    monkeypatch.setattr(metrics, "r_ball_facets", lambda w, **k: hulls.append(1) or original(w, **k))
     pruned = plan_module.plan(config, progress=False)
+    pruned_hulls = len(hulls)
     seen = []  # an on_grasp hook needs every FC grasp's cost: r_ball for all of them
+    eager = RBall.best  # and each posture's cost exact, never lazy
+    monkeypatch.setattr(RBall, "best", lambda self, grasps, setting, **k: eager(self, grasps, setting))
     full = plan_module.plan(config, progress=False, on_grasp=lambda g, c, x: seen.append((g, c)))
+    assert pruned_hulls < 0.5 * len(seen) <= len(hulls) - pruned_hulls
     assert [r.best_cost for r in pruned.history] == [r.best_cost for r in full.history]
     assert pruned.best_x_sp.tolist() == full.best_x_sp.tolist()
     assert pruned.r_ball == full.r_ball == -min(c for _, c in seen)
