@@ -11,7 +11,7 @@ them alike; a git worktree of each commit is made under ``$TMPDIR``, or reused):
   on the 12 scenes of ``objects/scenes.json``, this tree vs ``--old`` (default ea184b7):
   the search time (``PlanResult.time_s``, scene set-up excluded), medians and ratios.
 * ``objective``: the same scenes, this tree with the Q_LP and with the r_ball objective, and
-  ``--base`` (the commit before the bound-pruned r_ball objective) with r_ball. The r_ball
+  ``--base`` (default 8c1e657, the commit before the lazy r_ball posture costs) with r_ball. The r_ball
   search and the Q_LP search walk to different postures (other closings, other tested
   grasps), so the table also gives the r_ball search's time against itself without the time
   its r_ball evaluations took (wrenches + bound + qhull, timed inside the worker).
@@ -60,15 +60,23 @@ if task["kind"] == "scene":
     try:  # this tree: time the r_ball quality's own work inside the search
         import drake_grasp.quality as quality
         import drake_grasp.metrics as metrics
+        depth = [0]
         def timed(f):
             def g(*a, **k):
+                if depth[0]:  # called from timed work: counted there
+                    return f(*a, **k)
+                depth[0] += 1
                 t = time.perf_counter()
                 try:
                     return f(*a, **k)
                 finally:
                     spent[0] += time.perf_counter() - t
+                    depth[0] -= 1
             return g
-        if hasattr(quality, "_wrenches"):
+        if hasattr(quality, "PostureRBall"):  # lazy posture costs: wrenches, bounds, qhull
+            for name in ("__init__", "at_least", "resolve"):
+                setattr(quality.PostureRBall, name, timed(getattr(quality.PostureRBall, name)))
+        elif hasattr(quality, "_wrenches"):
             quality._wrenches = timed(quality._wrenches)
             metrics.r_ball_if_above = timed(metrics.r_ball_if_above)
         else:
@@ -236,12 +244,15 @@ def render(data: dict) -> str:
             base = part["base"]
             lines += ["Same scenes and defaults; search time [s] of this tree with Q_LP and with "
                       f"r_ball, and of {base} with r_ball. \"r_ball share\": the r_ball search's "
-                      "time spent in the quality's own work (wrenches, bound, qhull) over its "
-                      "time; \"r_ball / same walk w/o r_ball\" = time / (time − that).", "",
+                      "time spent in the quality's own work (wrenches, bounds, qhull; timed inside "
+                      "the worker) over its time; \"r_ball / same walk w/o r_ball\" = time / (time "
+                      f"− that), for this tree and {base}. \"Same walk\": the two r_ball searches "
+                      "tested the same number of grasps and found the same best r_ball, to the bit.", "",
                       f"| scene | Q_LP [s] | r_ball [s] | r_ball / Q_LP | {base} r_ball [s] | "
-                      f"{base} / this tree (r_ball) | r_ball share | r_ball / same walk w/o r_ball | best r_ball this / {base} |",
-                      "|---|---|---|---|---|---|---|---|---|"]
-            vs_q, vs_walk, vs_base = [], [], []
+                      f"{base} / this tree (r_ball) | r_ball share this / {base} | r_ball / same walk "
+                      f"w/o r_ball, this / {base} | best r_ball this / {base} | same walk |",
+                      "|---|---|---|---|---|---|---|---|---|---|"]
+            vs_q, vs_walk, vs_walk_base, vs_base, same = [], [], [], [], []
             for scene in meta["scenes"]:
                 def pick(tree, objective):
                     return [r for r in part["rows"] if r["scene"] == scene and r["tree"] == tree
@@ -249,16 +260,29 @@ def render(data: dict) -> str:
                 q, rb, ob = pick("this tree", "q_lp"), pick("this tree", "r_ball"), pick(base, "r_ball")
                 tq, tr, to = (_med([r["time_s"] for r in x]) for x in (q, rb, ob))
                 spent = _med([r["r_ball_time_s"] for r in rb])
+                spent_base = _med([r["r_ball_time_s"] for r in ob])
                 vs_q.append(tr / tq)
                 vs_walk.append(tr / (tr - spent))
+                walk_base = None if spent_base is None else to / (to - spent_base)
+                if walk_base is not None:
+                    vs_walk_base.append(walk_base)
                 vs_base.append(to / tr)
+                alike = all(a["tested"] == b["tested"] and a["r_ball"] == b["r_ball"]
+                            for a, b in zip(sorted(rb, key=lambda r: r["seed"]), sorted(ob, key=lambda r: r["seed"])))
+                same.append(alike)
                 lines.append(f"| {scene} | {tq:.2f} | {tr:.2f} | {tr / tq:.2f}× | {to:.2f} | "
-                             f"{to / tr:.2f}× | {100 * spent / tr:.1f} % | {tr / (tr - spent):.3f}× | "
-                             f"{_f(_med([r['r_ball'] for r in rb]), 4)} / {_f(_med([r['r_ball'] for r in ob]), 4)} |")
+                             f"{to / tr:.2f}× | {100 * spent / tr:.1f} % / "
+                             f"{_f(None if spent_base is None else 100 * spent_base / to, 1)} % | "
+                             f"{tr / (tr - spent):.3f}× / {_f(walk_base, 3)}× | "
+                             f"{_f(_med([r['r_ball'] for r in rb]), 4)} / {_f(_med([r['r_ball'] for r in ob]), 4)} | "
+                             f"{'yes' if alike else 'NO'} |")
             lines += ["", f"Medians: r_ball / Q_LP {statistics.median(vs_q):.2f}× (max "
                       f"{max(vs_q):.2f}×); r_ball / its own walk without the r_ball work "
-                      f"{statistics.median(vs_walk):.3f}× (max {max(vs_walk):.3f}×); {base} / this "
-                      f"tree with r_ball {statistics.median(vs_base):.2f}×.", ""]
+                      f"{statistics.median(vs_walk):.3f}× (max {max(vs_walk):.3f}×)"
+                      + (f", {base}: {statistics.median(vs_walk_base):.3f}× (max {max(vs_walk_base):.3f}×)"
+                         if vs_walk_base else "")
+                      + f"; {base} / this tree with r_ball {statistics.median(vs_base):.2f}×; "
+                      f"same walk on {sum(same)} of {len(same)} scenes.", ""]
         elif name == "anytime":
             lines += ["FRoGGeR's objects (trimesh), μ 0.7, m 8, normal edge scaling, torques "
                       "about the COM / the farthest vertex distance, r_ball objective, 70 "
@@ -296,8 +320,8 @@ def main(argv=None) -> int:
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
     p.add_argument("--old", default="ea184b7", help="the commit of the speed part")
-    p.add_argument("--base", default="7fb6dd9",
-                   help="the r_ball objective before bound pruning (objective part)")
+    p.add_argument("--base", default="8c1e657",
+                   help="the r_ball objective before lazy posture costs (objective part)")
     args = p.parse_args(argv)
 
     def log(msg):
