@@ -105,6 +105,10 @@ SOLVERS = {"clarabel": ClarabelSolver, "clp": ClpSolver}
 TOL16 = 1e-9  # relative margin of condition (16), see the module docstring
 _INFEASIBLE = (SolutionResult.kInfeasibleConstraints, SolutionResult.kInfeasibleOrUnbounded)
 _UNBOUNDED = (SolutionResult.kUnbounded, SolutionResult.kDualInfeasible, SolutionResult.kInfeasibleOrUnbounded)
+# The same, by the enums' integer values: comparing or naming a pybind11 enum costs 1-7 us, .value 0.1 us
+_INFEASIBLE_VALUES = frozenset(s.value for s in _INFEASIBLE)
+_UNBOUNDED_VALUES = frozenset(s.value for s in _UNBOUNDED)
+_STATUS_NAMES = {member.value: name for name, member in SolutionResult.__members__.items()}
 _PAIRS: dict = {}  # candidate-pair index arrays, see _pair_indices
 _DIRECT_MAX = 60  # above this many torques, prune each contact's sector first (measured crossover)
 _STRUCTURED_MAX = 200_000  # above this many torque-candidate products, pointed sectors take the pruned path
@@ -163,6 +167,9 @@ def _make_solver(solver: str):
 
 
 def _status_name(status) -> str:
+    name = _STATUS_NAMES.get(getattr(status, "value", None))
+    if name is not None:
+        return name
     return status.name if hasattr(status, "name") else str(status).split(".")[-1]
 
 
@@ -299,11 +306,11 @@ class _Plan16:
         torques: (c*m*3,) flat indices into W (n, m, 6) of their torques t_ij.
         faces: (2, c*m, 3) flat indices into W of t_ij and of the next edge's force v_i,j+1.
         previous: (c*m,) index of edge j-1 of the same contact, for every (i, j).
-        extreme_pairs: (2, 2, 3, P) flat indices into E (2c, 3), the two bounding torques of each
-            contact (rows 2r, 2r+1), giving the candidate normals e_a × e_b (see
-            :func:`_flat_cross_indices`) for the pair of each contact and all pairs across contacts;
-            None when testing every torque against them would be too big (many contacts and
-            edges: the all-pairs test then prunes on its own, see :func:`condition_16`).
+        extreme_pairs: (2c(2c - 1),) indices into the (2c, 2c, 3) array of all cross products
+            e_a × e_b of the 2c bounding torques (two per contact, in contact order) that pick
+            the pairs a != b: every candidate normal, with both signs; None when testing every
+            torque against them would be too big (many contacts and edges: the all-pairs test
+            then prunes on its own, see :func:`condition_16`).
     """
 
     __slots__ = ("m", "others", "arm_map", "arms", "torques", "faces", "previous", "extreme_pairs")
@@ -328,21 +335,13 @@ class _Plan16:
         self.faces = np.stack([self.torques.reshape(-1, 3), 6 * following[:, None] + np.arange(3)])
         flat = np.arange(c * m)
         self.previous = flat - flat % m + (flat - 1) % m
-        first, second = [], []
-        for r in range(c):
-            first.append(2 * r)
-            second.append(2 * r + 1)
-            for s in range(r + 1, c):
-                for a in (2 * r, 2 * r + 1):
-                    first += [a, a]
-                    second += [2 * s, 2 * s + 1]
-        i1, j1, i2, j2 = _flat_cross_indices(np.array(first, dtype=int), np.array(second, dtype=int))
-        self.extreme_pairs = np.stack([np.stack([i1, j1]), np.stack([i2, j2])])
-        if c * m * len(first) > _STRUCTURED_MAX:  # every torque against every candidate: too big
+        extremes = 2 * c
+        self.extreme_pairs = np.flatnonzero(~np.eye(extremes, dtype=bool))
+        if c * m * extremes * (extremes - 1) // 2 > _STRUCTURED_MAX:  # every torque against every candidate: too big
             self.extreme_pairs = None
 
 
-def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: float) -> bool | None:
+def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: float, bound: float) -> bool | None:
     """Condition (16) from each contact's torque sector; None when a sector is degenerate.
 
     The torques of contact i, t_ij = d_i × v_ij, are the cone's edges seen along d_i: they lie
@@ -358,10 +357,14 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
       instead of the all-pairs test's 3c + m²·C(c, 2).
 
     Each candidate is tested on every torque with the margin of :func:`_positively_span`, so
-    the verdict is that of the all-pairs test. ``skew`` holds the arms d_i as the flattened
-    rows d_i × e_c (:meth:`ForceClosureLP._fill`). A sector with a face within 1e-12 (relative)
-    of d_i (d_i on the cone's boundary: a half plane, or a vanishing arm) returns None: the
-    caller then runs the all-pairs test.
+    the verdict is that of the all-pairs test. That margin, tol · scale · |u| with scale the
+    largest torque component, is first checked against ``bound`` >= scale (known before the
+    torques: :meth:`ForceClosureLP._fill`): a plane clearly passed or clearly failed needs
+    neither scale nor, for the pointed sectors, |u| (|e_a × e_b| <= 3 scale²); only a torque
+    within that bound's margin of a candidate plane computes them. ``skew`` holds the arms d_i
+    as the flattened rows d_i × e_c. A sector with a face within 1e-12 (relative) of d_i (d_i
+    on the cone's boundary: a half plane, or a vanishing arm) returns None: the caller then
+    runs the all-pairs test.
     """
     X = W_flat[plan.faces]
     T = X[0]  # (c*m, 3) the others' torques
@@ -372,30 +375,40 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     eps = 1e-12 * max(max(high), -min(low))
     if not eps > 0.0:
         return None
-    scale = float(np.abs(T).max())
     for r, (lo, hi) in enumerate(zip(low, high)):
         if lo > eps or hi < -eps:  # contact r's torques fill the plane ⊥ d_r
             u = skew[plan.arms[plan.others[r]]]  # d_r
             p = (T @ u).tolist()
-            margin = math.hypot(*u.tolist()) * (tol * scale)
-            return max(p) > margin and -min(p) > margin
+            side = min(max(p), -min(p))  # the less-occupied side of the plane
+            norm = math.hypot(*u.tolist())
+            if side > norm * (tol * bound):
+                return True
+            if not side > 0.0:
+                return False
+            return side > norm * (tol * float(np.abs(T).max()))
         if not (lo < -eps and hi > eps):
             return None
     if plan.extreme_pairs is None:
         return None
-    side = (h > 0.0).view(np.int8)
-    bounds = np.flatnonzero(side - side[plan.previous])  # two per contact, in contact order
-    if bounds.size != 2 * len(low):
+    bounds = []  # edge j bounds contact r's sector iff faces j-1 and j have opposite signs
+    for r, row in enumerate(rows):
+        before, base = row[-1] > 0.0, r * m
+        for j, value in enumerate(row):
+            if (value > 0.0) is not before:
+                bounds.append(base + j)
+                before = not before
+    if len(bounds) != 2 * len(rows):
         return None
-    X = T[bounds].reshape(-1)[plan.extreme_pairs]
-    prod = X[:, 0] * X[:, 1]
-    U = prod - prod[::-1]  # (2, 3, P): u = e_a × e_b and -u
-    side = np.matmul(T, U).max(axis=1).min(axis=0)  # the less-occupied side of each plane
-    norm = np.sqrt(np.vecdot(U[0], U[0], axis=0))
-    if float(norm.min()) > 1e-12 * scale * scale:  # no two bounding torques parallel (the rule)
-        return not (side <= norm * (tol * scale)).any()
-    keep = norm > 1e-12 * scale * scale
-    if ((side <= norm * (tol * scale)) & keep).any():
+    E = T[bounds]  # (2c, 3) the bounding torques, two per contact
+    # row b of E @ K(e_a) is e_a × e_b (K: the skew rows): every ordered pair in one matmul, both signs
+    U = np.matmul(E, (E @ _SKEW_MAP).reshape(-1, 3, 3)).reshape(-1, 3)[plan.extreme_pairs]
+    top = (U @ T.T).max(axis=1)  # how far the torques reach on the side each u points to
+    if float(top.min()) > 3.0 * tol * bound ** 3:  # every plane passed at the largest possible margin
+        return True
+    scale = float(np.abs(T).max())
+    norm = np.sqrt(np.vecdot(U, U))
+    keep = norm > 1e-12 * scale * scale  # two bounding torques parallel: no plane (the rule)
+    if ((top <= norm * (tol * scale)) & keep).any():
         return False
     return bool(keep.any())
 
@@ -488,15 +501,22 @@ class ForceClosureLP:
         self.n, self.m, self.solver, self.form = int(n), int(m), solver, form
         self._solver = _make_solver(solver)
         defaults = CLARABEL_OPTIONS if solver == "clarabel" else {}
-        self._options = _solver_options(self._solver, {**defaults, **(solver_options or {})})
+        options = _solver_options(self._solver, {**defaults, **(solver_options or {})})
         size = self.n * self.m
         # W[i, j] = [v_ij, t_ij], the columns of A; filled in place by every solve
         self._W = np.zeros((self.n, self.m, 6))
         self._W_flat = self._W.reshape(-1)
+        # G[i] = [[x_i, d_i × x_i], [y_i, d_i × y_i], [z_i, d_i × z_i]]: W[i] = S G[i] in one matmul
+        self._G = np.zeros((self.n, 3, 6))
+        self._bound = 0.0  # an upper bound on every torque component |t_ijc| (see _fill)
         self._weights = {}  # reduction contact k -> cost weights f (n on contact k, 1 elsewhere)
         self._plans = {}  # reduction contact k -> _Plan16
         self._template, self._template_key = None, (None, None)  # the last cone template and its (mu, scaling)
         self.prog = MathematicalProgram()
+        # Options held by the program: passing them to every Solve call copies them (~2 µs)
+        if options is not None:
+            self.prog.SetSolverOptions(options)
+        self._options = None  # what Solve is passed on top of the program's own
         self._result = MathematicalProgramResult()  # filled in place by every solve
         if form == "primal":
             self.x = self.prog.NewContinuousVariables(size, "x")
@@ -540,7 +560,7 @@ class ForceClosureLP:
     def _condition_16(self, k: int, skew: np.ndarray) -> bool:
         """Condition (16) on the torques in W of every contact but k (see :func:`_structured_16`)."""
         plan = self._plan(k)
-        verdict = _structured_16(self._W_flat, skew, plan, TOL16)
+        verdict = _structured_16(self._W_flat, skew, plan, TOL16, self._bound)
         if verdict is not None:
             return verdict
         n, m = self.n, self.m  # a contact's sector is degenerate (a half plane, a vanishing arm): all pairs
@@ -622,11 +642,15 @@ class ForceClosureLP:
         size = float(skew.max())
         if size > 0.0:
             skew *= 1.0 / size
-        W = self._W
         if mu != self._template_key[0] or scaling != self._template_key[1]:  # skip the cache lookup
             self._template, self._template_key = cone_template(self.m, mu, scaling), (mu, scaling)
-        np.matmul(self._template, F, out=W[:, :, :3])  # v_i = S R_iᵀ
-        np.matmul(W[:, :, :3], skew.reshape(-1, 3, 3), out=W[:, :, 3:])  # t_ij = d_i × v_ij (0 for k)
+            # |t_ijc| <= |d_i| |v_ij| <= sqrt(3) max_j |s_j| (the arms' components are <= 1 now)
+            self._bound = math.sqrt(3.0) * float(np.sqrt((self._template ** 2).sum(axis=1)).max()) * (1.0 + 1e-9)
+        # v_ij = s_j R_iᵀ = Σ_l s_jl F_il and t_ij = d_i × v_ij = Σ_l s_jl (d_i × F_il): W[i] = S G[i]
+        G = self._G
+        G[:, :, :3] = F
+        np.matmul(F, skew.reshape(-1, 3, 3), out=G[:, :, 3:])  # rows d_i × F_il (0 for k)
+        np.matmul(self._template, G, out=self._W)
         return F, skew
 
     def _run_lp(self, k: int, z: np.ndarray, start: float) -> ForceClosureResult:
@@ -643,7 +667,7 @@ class ForceClosureLP:
                 return ForceClosureResult(True, result.get_optimal_cost(), True, None, "kSolutionFound", self.solver,
                                           time.perf_counter() - start, result.get_x_val())
             status = result.get_solution_result()
-            infeasible = status in _INFEASIBLE
+            infeasible = status.value in _INFEASIBLE_VALUES
             name = _status_name(status)
         else:
             self._con.UpdateCoefficients(self._W_flat.reshape(-1, 6), self._lower, self._weights_for(k))
@@ -654,7 +678,7 @@ class ForceClosureLP:
                 return ForceClosureResult(True, -result.get_optimal_cost(), True, None, "kSolutionFound", self.solver,
                                           time.perf_counter() - start, -result.GetDualSolution(self._con_binding))
             status = result.get_solution_result()
-            infeasible = status in _UNBOUNDED
+            infeasible = status.value in _UNBOUNDED_VALUES
             name = "kInfeasibleConstraints"
         if infeasible:
             return ForceClosureResult(False, math.inf, True, "lp_infeasible", name, self.solver,
@@ -752,8 +776,11 @@ class RayShootingLP:
     def __init__(self, count: int, solver: str = "clarabel", tol: float = 1e-7, solver_options: dict | None = None):
         self.count, self.solver, self.tol = int(count), solver, tol
         self._solver = _make_solver(solver)
-        self._options = _solver_options(self._solver, solver_options or {})
+        options = _solver_options(self._solver, solver_options or {})
         self.prog = MathematicalProgram()
+        if options is not None:  # held by the program, as in ForceClosureLP
+            self.prog.SetSolverOptions(options)
+        self._options = None
         self.y = self.prog.NewContinuousVariables(6, "y")
         self._ub = np.ones(self.count)
         self._lb = np.full(self.count, -np.inf)

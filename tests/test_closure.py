@@ -21,7 +21,7 @@ from drake_grasp.closure import (
     ray_shooting_force_closure,
 )
 from drake_grasp.contacts import contact_frames, friction_cone_edges, primitive_wrenches
-from drake_grasp.errors import InputError
+from drake_grasp.errors import InputError, SolverError
 
 # Liu's example, paper §3.2.1 (Table 1, grasp 1)
 
@@ -176,6 +176,39 @@ def test_condition_16_by_sectors_matches_all_pairs_on_every_path():
     assert min(paths.values()) > 20
 
 
+def test_condition_16_shortcut_margins_change_no_verdict():
+    # _structured_16 first compares each candidate plane with the margin at an upper bound of the
+    # torque scale (lp._bound); with an infinite bound every plane takes the exact margin instead
+    import drake_grasp.closure as closure
+
+    rng = np.random.default_rng(16)
+    structured = closure._structured_16
+    exact_calls = []
+
+    def exact(W_flat, skew, plan, tol, bound):
+        exact_calls.append(1)
+        return structured(W_flat, skew, plan, tol, math.inf)
+
+    verdicts = {True: 0, False: 0}
+    for trial in range(400):
+        points, normals, mu, _ = random_grasp(rng, n=int(rng.integers(3, 7)))
+        m = int(rng.choice([3, 4, 8, 16]))
+        scaling = "unit" if trial % 3 == 0 else "normal"
+        k = int(rng.integers(len(points)))
+        lp = ForceClosureLP(len(points), m)
+        fast = lp.solve(points, normals, mu, reduction_point=k, scaling=scaling).condition_16
+        torques = lp._W[np.arange(len(points)) != k, :, 3:]
+        assert np.abs(torques).max() <= lp._bound  # the bound the shortcut relies on
+        closure._structured_16 = exact
+        try:
+            slow = lp.solve(points, normals, mu, reduction_point=k, scaling=scaling).condition_16
+        finally:
+            closure._structured_16 = structured
+        assert fast is slow
+        verdicts[fast] += 1
+    assert min(verdicts.values()) > 50 and len(exact_calls) == 400
+
+
 def test_condition_16_pruning_on_a_many_contact_grasp():
     # the glass grasp (18 contacts, mu = 1): most contacts' torques fill their whole plane
     from drake_grasp.paths import EXAMPLES_DIR
@@ -258,6 +291,8 @@ def test_solver_options_are_passed():
                                                                          rel=1e-6)
     with pytest.raises(InputError, match="bad solver_options.*no_such_option"):
         ForceClosureLP(4, 8, solver_options={"no_such_option": 1})  # at construction, not mid-solve
+    with pytest.raises(SolverError, match="kIterationLimit"):  # the program's own options reach Clarabel
+        ForceClosureLP(4, 8, solver_options={"max_iter": 1}).solve(LIU_POINTS, LIU_NORMALS, 0.5)
 
 
 def test_program_is_reused_and_reduction_point_switches():
