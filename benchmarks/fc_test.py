@@ -9,10 +9,12 @@ program. Both tests use the same solver settings (:data:`CLARABEL_OPTIONS` for C
 Then the hot path the grasp simulation uses (``force_closure(..., validate=False)``, n = 4,
 m = 8, program reused) split into numpy prep (frames, edges, torques), condition (16) and the
 solver call (coefficient updates, Solve, reading the result), for both LP forms and for
-Clarabel with its stock settings. Also reproduces Table 1 (grasp 1) and reports which
+Clarabel with its stock settings, today's code beside main's before the issue-12 FC work
+(``BEFORE``) and ea184b7's; then every FC test of short real plans (cube, mug) run by the
+three, checking verdicts and Q_LP. Also reproduces Table 1 (grasp 1) and reports which
 conventions do it.
 
-    python benchmarks/fc_test.py [--quick]
+    python benchmarks/fc_test.py [--quick] [--hot-only]
 
 Prints the tables and writes ``benchmarks/results/fc_test.md``.
 """
@@ -73,7 +75,7 @@ def compare(points, normals, mu, m, center, radius, budget, reps):
     row = {}
     w = primitive_wrenches(points, normals, mu, m, center=center, radius=radius)
     for solver in ("clarabel", "clp"):
-        lp = ForceClosureLP(n, m, solver)
+        lp = ForceClosureLP(n, m, solver, form="primal")  # the paper's LP (14)-(15)
         ray = RayShootingLP(n * m, solver, solver_options=CLARABEL_OPTIONS if solver == "clarabel" else None)
         result = lp.solve(points, normals, mu, radius=radius)
         fc_ray = ray.solve(w)
@@ -102,23 +104,29 @@ STOCK_CLARABEL = {"iterative_refinement_enable": True, "equilibrate_enable": Tru
 
 
 BASELINE = "ea184b7"  # the commit whose FC test the hot-path table compares against
+# main just before the FC-test speed work of issue 12 (fewer numpy calls in condition (16),
+# status by value, solver options held by the program), the second reference
+BEFORE = "8c1e657"
 
 
 def load_baseline(commit: str = BASELINE):
     """drake_grasp.closure as of ``commit``, importable beside today's: closure, contacts and
     metrics written by ``git show`` into a temporary package whose imports point at each other."""
+    name = f"fc_baseline_{commit}"
+    if name in sys.modules:
+        return importlib.import_module(f"{name}.closure")
     root = Path(tempfile.mkdtemp(prefix="fc_baseline_"))
-    package = root / "fc_baseline"
+    package = root / name
     package.mkdir()
     (package / "__init__.py").write_text("")
     repo = Path(__file__).resolve().parent.parent
-    for name in ("closure", "contacts", "metrics"):
-        text = subprocess.run(["git", "-C", str(repo), "show", f"{commit}:drake_grasp/{name}.py"],
+    for module in ("closure", "contacts", "metrics"):
+        text = subprocess.run(["git", "-C", str(repo), "show", f"{commit}:drake_grasp/{module}.py"],
                               check=True, capture_output=True, text=True).stdout
-        text = re.sub(r"drake_grasp\.(closure|contacts|metrics)\b", r"fc_baseline.\1", text)
-        (package / f"{name}.py").write_text(text)
+        text = re.sub(r"drake_grasp\.(closure|contacts|metrics)\b", name + r".\1", text)
+        (package / f"{module}.py").write_text(text)
     sys.path.insert(0, str(root))
-    return importlib.import_module("fc_baseline.closure")
+    return importlib.import_module(f"{name}.closure")
 
 
 def hot_path(lps, points, normals, mu, k, rounds, reps):
@@ -158,33 +166,42 @@ def hot_path(lps, points, normals, mu, k, rounds, reps):
 
 
 def hot_path_lines(cases, rounds, reps):
-    baseline = load_baseline()
-    lines = [f"## Hot path: n = 4, m = 8, program reused, `validate=False`, today vs {BASELINE}", "",
+    codes = {"today": importlib.import_module("drake_grasp.closure"), BEFORE: load_baseline(BEFORE),
+             BASELINE: load_baseline(BASELINE)}
+    load_start = " ".join(_load())
+    lines = [f"## Hot path: n = 4, m = 8, program reused, `validate=False`, today vs {BEFORE} and {BASELINE}", "",
              "Median per test [µs]; parts timed in sequence inside one loop (their sum differs from the whole",
-             "call by the argument handling, the result object and cache effects). Today's and the baseline's",
-             f"programs ({BASELINE}'s closure.py and contacts.py, imported from `git show`) take turns in",
-             f"{rounds} rounds of {reps} tests. Default = primal form (the paper's LP) with `CLARABEL_OPTIONS` =",
-             f"`{CLARABEL_OPTIONS}`; stock = Clarabel's own settings. \"k\" is the reduction contact;",
-             "\"sectors\": how condition (16) went (a contact's torques fill their plane, or all are pointed).", "",
+             "call by the argument handling, the result object and cache effects). Today's program, main's",
+             f"before this round of FC-test work ({BEFORE}) and {BASELINE}'s (their closure.py and contacts.py,",
+             f"imported from `git show`) take turns in {rounds} rounds of {reps} tests, each code with the same",
+             f"LP form: the dual (today's default) or the primal (the paper's, the default of {BEFORE} and",
+             f"{BASELINE}), with `CLARABEL_OPTIONS` = `{CLARABEL_OPTIONS}`; stock = Clarabel's own settings.",
+             "\"k\" is the reduction contact; \"sectors\": how condition (16) went (a contact's torques fill their",
+             "plane, or all are pointed). LOAD", "",
              "| case | k | sectors | solver | form | code | numpy prep | condition (16) | solver call | whole test "
-             "| today / baseline |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    configs = [("clarabel", "primal", None, "primal (default)"), ("clarabel", "dual", None, "dual"),
-               ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"), ("clp", "primal", None, "primal (default)")]
+             f"| today / {BEFORE} | today / {BASELINE} |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    configs = [("clarabel", "dual", None, "dual (today's default)"), ("clarabel", "primal", None, "primal (the paper's)"),
+               ("clarabel", "primal", STOCK_CLARABEL, "primal, stock settings"), ("clp", "dual", None, "dual"),
+               ("clp", "primal", None, "primal")]
     for name, points, normals, mu, k, sectors in cases:
         for solver, form, options, label in configs:
-            lps = {"today": ForceClosureLP(len(points), 8, solver, options, form=form),
-                   BASELINE: baseline.ForceClosureLP(len(points), 8, solver, options, form=form)}
+            lps = {code: closure.ForceClosureLP(len(points), 8, solver, options, form=form)
+                   for code, closure in codes.items()}
             r = hot_path(lps, points, normals, mu, k, rounds, reps)
-            new, old = r["today"], r[BASELINE]
-            assert (new["fc"], new["failed"]) == (old["fc"], old["failed"])
-            assert new["q_lp"] == old["q_lp"] or abs(new["q_lp"] - old["q_lp"]) <= 1e-7 * abs(old["q_lp"])
+            new = r["today"]
+            for code in (BEFORE, BASELINE):
+                old = r[code]
+                assert (new["fc"], new["failed"]) == (old["fc"], old["failed"])
+                assert new["q_lp"] == old["q_lp"] or abs(new["q_lp"] - old["q_lp"]) <= 1e-7 * abs(old["q_lp"])
             verdict = "FC" if new["fc"] else new["failed"]
-            for code, row in (("today", new), (BASELINE, old)):
-                ratio = f"{new['whole'] / old['whole']:.2f}" if code == "today" else ""
+            for code, row in r.items():
+                ratios = (f"{new['whole'] / r[BEFORE]['whole']:.2f} | {new['whole'] / r[BASELINE]['whole']:.2f}"
+                          if code == "today" else " | ")
                 lines.append(f"| {name} ({verdict}) | {k} | {sectors} | {solver} | {label} | {code} | {us(row['prep'])} | "
-                             f"{us(row['c16'])} | {us(row['lp'])} | {us(row['whole'])} | {ratio} |")
+                             f"{us(row['c16'])} | {us(row['lp'])} | {us(row['whole'])} | {ratios} |")
                 print(lines[-1], flush=True)
-    return lines
+    load = f"Load average {load_start} at the start of this table, {' '.join(_load())} at its end."
+    return [line.replace("LOAD", load) for line in lines]
 
 
 def search_contact_sets(scenes, iterations, seed):
@@ -212,16 +229,17 @@ def search_contact_sets(scenes, iterations, seed):
 
 
 def search_lines(scenes, iterations, seed, rounds):
-    """Today's FC test against the baseline's on the contact sets of real searches (same verdicts, Q_LP)."""
+    """Today's FC test against main's before this work and ea184b7's on the contact sets of real
+    searches: same verdicts and Q_LP, then the mean time per test, side by side."""
     import drake_grasp.closure as closure
 
-    baseline = load_baseline()
+    before, baseline = load_baseline(BEFORE), load_baseline(BASELINE)
     calls = search_contact_sets(scenes, iterations, seed)
     paths = {"a plane": 0, "pointed": 0, "all pairs": 0, "not tested": 0}
     structured = closure._structured_16
 
-    def counting(W_flat, skew, plan, tol):
-        verdict = structured(W_flat, skew, plan, tol)
+    def counting(W_flat, skew, plan, *args):
+        verdict = structured(W_flat, skew, plan, *args)
         X = W_flat[plan.faces]
         h = np.vecdot(X[0], X[1]).reshape(-1, plan.m)
         eps = 1e-12 * max(float(h.max()), -float(h.min()))
@@ -229,32 +247,56 @@ def search_lines(scenes, iterations, seed, rounds):
         paths["all pairs" if verdict is None else "a plane" if filled else "pointed"] += 1
         return verdict
 
-    closure._structured_16 = counting
+    def dual(points, normals, mu, m, **kwargs):
+        return force_closure(points, normals, mu, m, form="dual", **kwargs)
+
+    def primal(points, normals, mu, m, **kwargs):
+        return force_closure(points, normals, mu, m, form="primal", **kwargs)
+
+    today = ("today", "dual (default)")
+    tests = {today: dual, ("today", "primal"): primal,
+             (BEFORE, "primal (its default)"): before.force_closure,
+             (BASELINE, "primal (its default)"): baseline.force_closure}
     fc = 0
+    worst = {key: 0.0 for key in tests}
     for points, normals, mu, m in calls:
-        new = force_closure(points, normals, mu, m, validate=False)
         old = baseline.force_closure(points, normals, mu, m, validate=False)
-        assert (new.force_closure, new.failed) == (old.force_closure, old.failed)
-        assert new.q_lp == old.q_lp or abs(new.q_lp - old.q_lp) <= 1e-7 * abs(old.q_lp)
-        fc += new.force_closure
-        paths["not tested"] += new.failed == "too_few_contacts"
-    closure._structured_16 = structured
-    times = {"today": [], BASELINE: []}
+        for key, test in tests.items():
+            if key == today:  # how (16) went, counted on today's default
+                closure._structured_16 = counting
+            new = test(points, normals, mu, m, validate=False)
+            closure._structured_16 = structured
+            assert (new.force_closure, new.failed) == (old.force_closure, old.failed)
+            assert new.q_lp == old.q_lp or abs(new.q_lp - old.q_lp) <= 1e-7 * abs(old.q_lp)
+            if old.force_closure:
+                worst[key] = max(worst[key], abs(new.q_lp - old.q_lp) / abs(old.q_lp))
+            if key == today:
+                fc += new.force_closure
+                paths["not tested"] += new.failed == "too_few_contacts"
+    load_start = " ".join(_load())
+    times = {key: [] for key in tests}
     for _ in range(rounds):
-        for name, test in (("today", force_closure), (BASELINE, baseline.force_closure)):
+        for key, test in tests.items():
             start = time.perf_counter()
             for points, normals, mu, m in calls:
                 test(points, normals, mu, m, validate=False)
-            times[name].append((time.perf_counter() - start) / len(calls))
-    new, old = np.median(times["today"]), np.median(times[BASELINE])
+            times[key].append((time.perf_counter() - start) / len(calls))
+    mean = {key: float(np.median(v)) for key, v in times.items()}
     sizes = np.bincount([len(c[0]) for c in calls])
-    return [f"## The FC test on the contact sets of real searches, today vs {BASELINE}", "",
-            f"Every `force_closure` call of `plan` on {', '.join(scenes)} ({iterations} SA iterations, seed {seed},",
-            f"Q_LP objective): {len(calls)} contact sets, n = "
-            + ", ".join(f"{n}: {c}" for n, c in enumerate(sizes) if c) + f"; {fc} FC. Same verdict, failed step and",
-            f"Q_LP (within 1e-7) from both. Condition (16) went: " + ", ".join(f"{k} {v}" for k, v in paths.items()) + ".",
-            f"Mean per test (median of {rounds} passes over the set, taking turns): today {us(new)} µs, "
-            f"{BASELINE} {us(old)} µs, ratio {new / old:.2f}.", ""]
+    lines = [f"## The FC test on the contact sets of real searches, today vs {BEFORE} and {BASELINE}", "",
+             f"Every `force_closure` call of `plan` on {', '.join(scenes)} ({iterations} SA iterations, seed {seed},",
+             f"Q_LP objective): {len(calls)} contact sets, n = "
+             + ", ".join(f"{n}: {c}" for n, c in enumerate(sizes) if c) + f"; {fc} FC. Same verdict and failed step",
+             f"from all, Q_LP within 1e-7 of {BASELINE}'s. Condition (16) went: "
+             + ", ".join(f"{k} {v}" for k, v in paths.items()) + ".",
+             f"Mean per test [µs], median of {rounds} passes over the set, the codes taking turns (load average",
+             f"{load_start} at the start, {' '.join(_load())} at the end):", "",
+             f"| code | LP form | mean per test [µs] | / {BEFORE} | / {BASELINE} | largest Q_LP difference to {BASELINE} |",
+             "|---|---|---|---|---|---|"]
+    for key, value in mean.items():
+        lines.append(f"| {key[0]} | {key[1]} | {us(value)} | {value / mean[(BEFORE, 'primal (its default)')]:.2f} | "
+                     f"{value / mean[(BASELINE, 'primal (its default)')]:.2f} | {worst[key]:.1e} |")
+    return lines + [""]
 
 
 def table_1_lines(points, normals):
@@ -336,7 +378,8 @@ def main() -> None:
     for name, *_ in cases:
         mean = {s: np.mean([r for m, r in ratios[s][name] if m >= 8]) for s in ratios}
         summary.append(f"| {name} | {mean['clarabel']:.2f} | {mean['clp']:.2f} |")
-    summary += ["", "Hot path at m = 8 (Liu: n = 4), program reused, `force_closure(..., validate=False)`, median [µs]:", "",
+    summary += ["", "Hot path at m = 8 (Liu: n = 4), program reused, `force_closure(..., validate=False)` (the default",
+                "dual form), median [µs]:", "",
                 "| case | Clarabel | Clp |", "|---|---|---|"]
     for name, (clarabel, clp) in hot_m8.items():
         summary.append(f"| {name} | {us(clarabel)} | {us(clp)} |")
@@ -347,7 +390,8 @@ def main() -> None:
         f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')}, load average {start_load} at the start, "
         f"{' '.join(_load())} at the end; medians of repeated runs, programs built once.",
         "The machine is shared (2 cores), so absolute figures are noisy; ratios are more stable.",
-        "paper = condition (16) + LP (14)-(15) (`ForceClosureLP.solve`); ray = rank check + Liu's",
+        "paper = condition (16) + LP (14)-(15) in the paper's primal form (`ForceClosureLP(form=\"primal\").solve`);",
+        "ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
         "",
         *lines, *summary, "", *hot, "", *search, *table_1_lines(liu_p, liu_n), "",

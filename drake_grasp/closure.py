@@ -20,9 +20,12 @@
    |t_kc| and tol16 = 1e-9 (pairs with |t_a × t_b| <= 1e-12 scale² are skipped as parallel).
 3. The LP (14)-(15): ``min fᵀx  s.t.  A x = [-z_k; 0], x >= 0`` with ``A = [v_ij; t_ij]``,
    weights ``f = n`` on contact k's coefficients and 1 elsewhere. Infeasible → not FC,
-   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*. By default this primal LP is solved, as in
-   the paper (its dual ``max bᵀy  s.t.  Aᵀy <= f``, 6 variables, is an option:
-   :class:`ForceClosureLP`), with the torque rows scaled to O(1) (Q_LP does not depend on it).
+   Q_LP = +inf; otherwise FC and Q_LP = fᵀx*. By default its dual ``max bᵀy  s.t.  Aᵀy <= f``
+   is solved (6 variables instead of n·m: the same optimum by LP duality, a cheaper solve,
+   and the same verdicts as the primal on 10,000 random grasps and on every FC test of real
+   searches, ``benchmarks/results/fc_test.md``); the primal as the paper writes it is
+   ``form="primal"`` (:class:`ForceClosureLP`). The torque rows are scaled to O(1) (Q_LP does
+   not depend on it).
 
 Algorithm 1 is exactly equivalent to force closure of the linearized cones (no counter-
 examples beyond tolerances): LP feasibility says the pure forces through p_k (zero torque
@@ -89,6 +92,7 @@ from drake_grasp.metrics import check_wrenches
 
 __all__ = [
     "CLARABEL_OPTIONS",
+    "DEFAULT_FORM",
     "FORMS",
     "SOLVERS",
     "ForceClosureLP",
@@ -116,6 +120,7 @@ _ARM_MAP_MAX = 16  # up to this many contacts, the arms' skew rows come from one
 
 
 FORMS = ("primal", "dual")
+DEFAULT_FORM = "dual"  # the LP form force_closure and ForceClosureLP solve unless told (see ForceClosureLP)
 # Clarabel settings for these tiny, well-scaled LPs (6 x n*m). Iterative refinement and
 # equilibration cost ~40 % of the solve and are not needed; without them the stopping test at
 # Clarabel's 1e-8 left Q_LP off by up to 8e-6 (relative), so the gap/feasibility tolerances are
@@ -390,21 +395,17 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
             return None
     if plan.extreme_pairs is None:
         return None
-    bounds = []  # edge j bounds contact r's sector iff faces j-1 and j have opposite signs
-    for r, row in enumerate(rows):
-        before, base = row[-1] > 0.0, r * m
-        for j, value in enumerate(row):
-            if (value > 0.0) is not before:
-                bounds.append(base + j)
-                before = not before
-    if len(bounds) != 2 * len(rows):
+    positive = h > 0.0  # edge j bounds contact r's sector iff faces j-1 and j have opposite signs
+    E = T[positive != positive[plan.previous]]  # (2c, 3) the bounding torques, two per contact in order
+    if E.shape[0] != 2 * len(rows):
         return None
-    E = T[bounds]  # (2c, 3) the bounding torques, two per contact
     # row b of E @ K(e_a) is e_a × e_b (K: the skew rows): every ordered pair in one matmul, both signs
     U = np.matmul(E, (E @ _SKEW_MAP).reshape(-1, 3, 3)).reshape(-1, 3)[plan.extreme_pairs]
-    top = (U @ T.T).max(axis=1)  # how far the torques reach on the side each u points to
-    if float(top.min()) > 3.0 * tol * bound ** 3:  # every plane passed at the largest possible margin
+    # how far the bounding torques reach on the side each u points to: they are among the
+    # torques, so a plane they pass clearly, the whole set passes
+    if float((U @ E.T).max(axis=1).min()) > 3.0 * tol * bound ** 3:  # at the largest possible margin
         return True
+    top = (U @ T.T).max(axis=1)  # the exact test: every torque, the margin at the true scale
     scale = float(np.abs(T).max())
     norm = np.sqrt(np.vecdot(U, U))
     keep = norm > 1e-12 * scale * scale  # two bounding torques parallel: no plane (the rule)
@@ -465,16 +466,19 @@ class ForceClosureLP:
 
     Two equivalent programs are offered (``form``):
 
-    * ``"primal"`` (default): (14)-(15) exactly as the paper writes them,
+    * ``"dual"`` (default, :data:`DEFAULT_FORM`): ``max bᵀy  s.t.  Aᵀy <= f`` with
+      ``b = [-z_k; 0]``, 6 variables and n·m inequalities. y = 0 is strictly feasible (f > 0),
+      so by LP duality the primal (14) is feasible iff this is bounded, with the same optimum
+      Q_LP; x* is read from the multipliers of ``Aᵀy <= f``. An unbounded dual is reported as
+      the primal's ``lp_status = "kInfeasibleConstraints"``. Clarabel's KKT system is about
+      half the primal's, so each solve is cheaper; the verdicts are the primal's (10,000
+      random grasps, every FC test of real searches) and Q_LP agrees with it and with HiGHS
+      to ~1e-8 (``benchmarks/results/fc_test.md``). It has the shape of Liu's ray-shooting
+      LP, so it is not the paper's formulation.
+    * ``"primal"``: (14)-(15) exactly as the paper writes them,
       ``min fᵀx  s.t.  A x = b, x >= 0``, n·m variables and 6 equalities: the formulation
-      whose interior-point solution the paper compares with ray shooting (Fig. 5).
-    * ``"dual"`` (~30 µs faster per solve at n = 4, m = 8): ``max bᵀy  s.t.  Aᵀy <= f`` with
-      ``b = [-z_k; 0]``,
-      6 variables and n·m inequalities. y = 0 is strictly feasible (f > 0), so by LP duality
-      the primal (14) is feasible iff this is bounded, with the same optimum Q_LP; x* is read
-      from the multipliers of ``Aᵀy <= f``. An unbounded dual is reported as the primal's
-      ``lp_status = "kInfeasibleConstraints"``. It has the shape of Liu's ray-shooting LP
-      (6 variables, n·m inequalities), so it is not the paper's formulation.
+      whose interior-point solution the paper compares with ray shooting (Fig. 5, which
+      ``benchmarks/fc_test.py`` times with it).
 
     Args:
         n: number of contacts (>= 1).
@@ -483,7 +487,7 @@ class ForceClosureLP:
         solver_options: optional ``{name: value}`` passed to the solver, on top of
             :data:`CLARABEL_OPTIONS` for Clarabel (pass ``{"iterative_refinement_enable":
             True, "equilibrate_enable": True}`` for Clarabel's own defaults).
-        form: ``"primal"`` or ``"dual"``, see above.
+        form: ``"dual"`` (default) or ``"primal"``, see above.
 
     Attributes:
         prog: the ``MathematicalProgram`` that is solved.
@@ -492,7 +496,7 @@ class ForceClosureLP:
     """
 
     def __init__(self, n: int, m: int, solver: str = "clarabel", solver_options: dict | None = None, *,
-                 form: str = "primal"):
+                 form: str = DEFAULT_FORM):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise InputError(f"ForceClosureLP needs an integer n >= 1 contacts, got n={n!r}")
         check_edges(m, "m (cone edges)")
@@ -702,7 +706,7 @@ def force_closure(
     solver: str = "clarabel",
     frames=None,
     validate: bool = True,
-    form: str = "primal",
+    form: str = DEFAULT_FORM,
 ) -> ForceClosureResult:
     """The paper's FC test (Algorithm 1) with a program cached per (n, m, solver, form).
 
@@ -718,7 +722,7 @@ def force_closure(
         solver: ``"clarabel"`` (default) or ``"clp"``.
         frames: optional (n, 3, 3) contact frames (see ``friction_cone_edges``).
         validate: check the inputs (set False on a hot path with trusted data).
-        form: ``"primal"`` (default, the paper's LP) or ``"dual"``, see :class:`ForceClosureLP`.
+        form: ``"dual"`` (default) or ``"primal"`` (the paper's LP as written), see :class:`ForceClosureLP`.
 
     Returns:
         A :class:`ForceClosureResult`.
