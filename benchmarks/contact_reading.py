@@ -1,25 +1,31 @@
 """Reading contacts and building the evaluated grasp, this tree against an older commit, side by side.
 
     python benchmarks/contact_reading.py                              # against 8c1e657: cube, mug, plane
-    python benchmarks/contact_reading.py --commit 8c1e657 --postures 40 --repeats 3
+    python benchmarks/contact_reading.py --commit 8c1e657 --postures 40 --rounds 10 --plans
 
 The work of Algorithm 2 *after* each closing motion: :meth:`ContactReader.read` (SceneGraph's
 signed-distance pairs -> contacts: normals, projection onto the true mesh, merge, order) once per
 closing, and ``GraspSimulator._evaluate`` (the SimulatedGrasp around the FC test) once per tested
-grasp. A git worktree of ``--commit`` is made under ``$TMPDIR`` (or reused). For each scene each
-side, in its own subprocess, simulates the same seeded starting postures (Barrett, the paper's
+grasp. For each scene this tree simulates seeded starting postures (Barrett, the paper's
 defaults), recording every closing's signed-distance pairs and every evaluation's arguments and
-FC result; then replays them: ``read`` on every recorded closing and ``_evaluate`` on every
-recorded grasp with the FC test replaced by its recorded result (so only the work around it is
-timed), ``--repeats`` times (the fastest pass is kept). The sides run interleaved, in alternating
-order. Each side also prints a digest of everything it produced (contacts' links, points,
-normals and distances; the grasps' Q_LP, FC, joints and open joints): equal digests mean
-bit-identical results. Writes ``benchmarks/results/contact_reading.md``.
+FC result. The old commit's ``grasping/contacts.py`` and ``_evaluate`` (read with ``git show``)
+then replay them in the same process beside this tree's: ``read`` on every recorded closing and
+``_evaluate`` on every recorded grasp with the FC test replaced by its recorded result (only the
+work around it is timed), the sides alternating pass by pass, ``--rounds`` times; the figure is
+the least CPU time (``time.process_time``: the machine is shared, and wall time counts the other
+jobs' turns) per closing or grasp. The sides' outputs are compared bit for bit (points,
+normals, distances, links; Q_LP, FC, joints, open joints).
+
+With ``--plans`` a git worktree of ``--commit`` is made under ``$TMPDIR`` (or reused) and each
+side runs a whole plan per scene (the paper's defaults: 70 iterations, Q_LP, seed 0) in its
+own subprocess; the table compares tested grasps, Q_LP, the best grasp (a digest of its pose,
+joints and contacts) and the search time. Writes ``benchmarks/results/contact_reading.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
@@ -29,76 +35,128 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
-WORKER = r"""
-import hashlib, json, sys, time
 import numpy as np
-from drake_grasp.objects import load_scene
-from drake_grasp.posture import posture_bounds
-from drake_grasp.scene import GraspScene
-from drake_grasp.grasping import GraspSimulator, SimulationConfig
-scene_name, n, seed, repeats = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-obj, env = load_scene(scene_name)
-sim = GraspSimulator(GraspScene(obj, environment=env), SimulationConfig())
-reads, evals = [], []
-read, evaluate, force_closure = sim.contacts.read, sim._evaluate, sim._force_closure
-def recording_read(pairs):
-    out = read(pairs)
-    reads.append(list(pairs))
-    return out
-def recording_fc(points, normals):
-    out = force_closure(points, normals)
-    evals[-1][1] = out
-    return out
-def recording_evaluate(*args):
-    evals.append([args, None])
-    return evaluate(*args)
-sim.contacts.read, sim._force_closure, sim._evaluate = recording_read, recording_fc, recording_evaluate
-lo, hi = posture_bounds(obj.radius)
-xs = lo + np.random.default_rng(seed).random((n, 7)) * (hi - lo)
-for x in xs:
-    sim.run(x)
-sim.contacts.read, sim._evaluate = read, evaluate
-h = hashlib.sha256()
-def digest_contacts(contacts):
-    for c in contacts:
-        h.update(c.link.encode())
-        h.update(np.asarray(c.p_OC, dtype=float).tobytes())
-        h.update(np.asarray(c.n_OC, dtype=float).tobytes())
-        h.update(np.float64(c.distance).tobytes())
-    h.update(b"|")
-t_read = []
-for r in range(repeats):
-    start = time.perf_counter()
-    for pairs in reads:
-        read(pairs)
-    t_read.append(time.perf_counter() - start)
-for pairs in reads:
-    digest_contacts(read(pairs))
-results = iter(())
-sim._force_closure = lambda points, normals: next(results)
-t_eval = []
-for r in range(repeats):
-    results = iter([fc for _, fc in evals if fc is not None])
-    start = time.perf_counter()
-    for args, _ in evals:
-        evaluate(*args)
-    t_eval.append(time.perf_counter() - start)
-results = iter([fc for _, fc in evals if fc is not None])
-for args, _ in evals:
-    g = evaluate(*args)
-    digest_contacts(g.contacts)
-    h.update(np.float64(g.q_lp).tobytes() + bytes([g.force_closure]))
-    h.update(json.dumps([g.joints, g.open_joints, g.stops, list(g.touched)]).encode())
-    h.update(np.asarray(g.X_OH, dtype=float).tobytes() + np.asarray(g.preshape, dtype=float).tobytes())
-contacts = sum(len(read(p)) for p in reads)
-print(json.dumps({"closings": len(reads), "grasps": len(evals), "contacts": contacts,
-                  "read_us": 1e6 * min(t_read) / len(reads), "eval_us": 1e6 * min(t_eval) / max(len(evals), 1),
-                  "digest": h.hexdigest()[:16]}))
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ("cube", "mug", "plane")
+
+PLAN_WORKER = r"""
+import hashlib, json, sys
+import numpy as np
+from drake_grasp.objects import SCENES
+from drake_grasp.plan import PlanConfig, plan
+obj, envs = SCENES[sys.argv[1]]
+r = plan(PlanConfig(object=obj, environment=tuple(envs), mu=1.0, iterations=70, seed=0, objective="q_lp"),
+         progress=False)
+h = hashlib.sha256(np.asarray(r.best.X_OH, dtype=float).tobytes() + json.dumps(r.best.joints).encode())
+for c in r.best.contacts:
+    h.update(c.link.encode() + np.asarray(c.p_OC, dtype=float).tobytes() + np.asarray(c.n_OC, dtype=float).tobytes())
+print(json.dumps({"time": r.time_s, "tested": r.tested_grasps, "q_lp": repr(r.q_lp), "best": h.hexdigest()[:16]}))
 """
 
-SCENES = ("cube", "mug", "plane")
+
+def old_module(commit: str, path: str, name: str):
+    """The file ``path`` of ``commit`` imported as module ``name`` (its imports: this tree's)."""
+    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:{path}"], check=True, capture_output=True,
+                          text=True).stdout
+    file = Path(tempfile.gettempdir()) / f"{name}_{commit}.py"
+    file.write_text(text, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location(name, file)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def record(scene: str, n: int, seed: int):
+    """This tree's simulator on n seeded postures: (simulator, recorded pairs, [(args, FC result)])."""
+    from drake_grasp.grasping import GraspSimulator, SimulationConfig
+    from drake_grasp.objects import load_scene
+    from drake_grasp.posture import posture_bounds
+    from drake_grasp.scene import GraspScene
+
+    obj, env = load_scene(scene)
+    sim = GraspSimulator(GraspScene(obj, environment=env), SimulationConfig())
+    reads, evals = [], []
+    read, evaluate, force_closure = sim.contacts.read, sim._evaluate, sim._force_closure
+
+    def recording_read(pairs):
+        reads.append(list(pairs))
+        return read(pairs)
+
+    def recording_fc(points, normals):
+        out = force_closure(points, normals)
+        evals[-1][1] = out
+        return out
+
+    def recording_evaluate(*args):
+        evals.append([tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in args), None])
+        return evaluate(*args)
+
+    sim.contacts.read, sim._force_closure, sim._evaluate = recording_read, recording_fc, recording_evaluate
+    lo, hi = posture_bounds(obj.radius)
+    for x in lo + np.random.default_rng(seed).random((n, 7)) * (hi - lo):
+        sim.run(x)
+    del sim.contacts.read, sim._force_closure, sim._evaluate
+    return sim, reads, evals
+
+
+def same_contacts(a, b) -> bool:
+    return len(a) == len(b) and all(
+        x.link == y.link and x.distance == y.distance and np.asarray(x.p_OC).tobytes() == np.asarray(y.p_OC).tobytes()
+        and np.asarray(x.n_OC).tobytes() == np.asarray(y.n_OC).tobytes() for x, y in zip(a, b))
+
+
+def same_grasp(a, b) -> bool:
+    return (same_contacts(a.contacts, b.contacts) and repr(a.q_lp) == repr(b.q_lp) and a.force_closure == b.force_closure
+            and json.dumps([a.joints, a.open_joints, a.stops, list(a.touched)])
+            == json.dumps([b.joints, b.open_joints, b.stops, list(b.touched)])
+            and a.X_OH.tobytes() == b.X_OH.tobytes() and a.preshape.tobytes() == b.preshape.tobytes()
+            and a.preshape_names == b.preshape_names)
+
+
+def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evaluate) -> dict:
+    sim, reads, evals = record(scene, n, seed)
+    new_reader = sim.contacts
+    cfg, engine = sim.config, sim.engine
+    link_of = {gid: int(engine.link_of[i]) for i, gid in enumerate(engine.geoms)}
+    old_reader = old_contacts.ContactReader(sim.scene, link_of, contact_tolerance=cfg.contact_tolerance,
+                                            merge_distance=cfg.merge_distance, project=cfg.project_contacts)
+    fc = [r for _, r in evals if r is not None]
+    results = iter(())
+    sim._force_closure = lambda points, normals: next(results)
+
+    def read_pass(reader):
+        start = time.process_time()
+        for pairs in reads:
+            reader.read(pairs)
+        return time.process_time() - start
+
+    def eval_pass(evaluate):
+        nonlocal results
+        results = iter(fc)
+        start = time.process_time()
+        for args, _ in evals:
+            evaluate(*args)
+        return time.process_time() - start
+
+    new_eval = sim._evaluate
+    old_eval = old_evaluate.__get__(sim)
+    best = {"read_old": [], "read_new": [], "eval_old": [], "eval_new": []}
+    for k in range(rounds):
+        sides = [("old", old_reader, old_eval), ("new", new_reader, new_eval)]
+        for side, reader, evaluate in (sides if k % 2 == 0 else sides[::-1]):
+            best[f"read_{side}"].append(read_pass(reader))
+            best[f"eval_{side}"].append(eval_pass(evaluate))
+    identical_reads = all(same_contacts(old_reader.read(p), new_reader.read(p)) for p in reads)
+    results = iter(fc)
+    old_grasps = [old_eval(*args) for args, _ in evals]
+    results = iter(fc)
+    identical_grasps = all(same_grasp(a, new_eval(*args)) for a, (args, _) in zip(old_grasps, evals))
+    out = {k: 1e6 * min(v) / max(len(reads) if k.startswith("read") else len(evals), 1) for k, v in best.items()}
+    out.update(closings=len(reads), grasps=len(evals), contacts=sum(len(new_reader.read(p)) for p in reads),
+               identical=identical_reads and identical_grasps)
+    return out
 
 
 def worktree(commit: str) -> Path:
@@ -109,10 +167,10 @@ def worktree(commit: str) -> Path:
     return path
 
 
-def measure(tree: Path, scene: str, n: int, seed: int, repeats: int) -> dict:
+def run_plan(tree: Path, scene: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run([sys.executable, "-c", WORKER, scene, str(n), str(seed), str(repeats)],
-                         capture_output=True, text=True, env=env, cwd=str(tree))
+    out = subprocess.run([sys.executable, "-c", PLAN_WORKER, scene], capture_output=True, text=True, env=env,
+                         cwd=str(tree))
     if out.returncode:
         raise RuntimeError(f"{tree} {scene}: {out.stderr.strip().splitlines()[-1]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -122,51 +180,58 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--commit", default="8c1e657")
     p.add_argument("--postures", type=int, default=40)
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--rounds", type=int, default=2, help="old/new measurements per scene, alternating")
+    p.add_argument("--rounds", type=int, default=10, help="timed passes per side, alternating")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
+    p.add_argument("--plans", action="store_true", help="also compare whole seed-0 plans (70 iterations)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "contact_reading.md"))
     args = p.parse_args(argv)
-    old_tree = worktree(args.commit)
+    sys.path.insert(0, str(ROOT))
+    old_contacts = old_module(args.commit, "drake_grasp/grasping/contacts.py", "old_contacts")
+    old_evaluate = old_module(args.commit, "drake_grasp/grasping/algorithm2.py", "old_algorithm2").GraspSimulator._evaluate
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                           text=True).stdout.strip()
     load_start = os.getloadavg()
-    rows = ["| scene | closings / grasps / contacts | read old [µs/closing] | read new | new/old "
-            "| evaluate old [µs/grasp] | evaluate new | new/old | identical |",
-            "|---|---|---|---|---|---|---|---|---|"]
     start = time.time()
+    rows = ["| scene | closings / grasps / contacts | read old [µs/closing] | read new | new/old "
+            "| evaluate old [µs/grasp] | evaluate new | new/old | bit-identical |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for scene in args.scenes:
-        runs = {"old": [], "new": []}
-        for k in range(args.rounds):
-            order = [("old", old_tree), ("new", ROOT)]
-            if k % 2:
-                order.reverse()
-            for key, tree in order:
-                runs[key].append(measure(tree, scene, args.postures, args.seed, args.repeats))
-        best = {k: {f: min(r[f] for r in v) for f in ("read_us", "eval_us")} for k, v in runs.items()}
-        o, n = runs["old"][0], runs["new"][0]
-        same = len({r["digest"] for v in runs.values() for r in v}) == 1
-        row = (f"| {scene} | {o['closings']} / {o['grasps']} / {o['contacts']} | {best['old']['read_us']:.1f} | "
-               f"{best['new']['read_us']:.1f} | {best['new']['read_us'] / best['old']['read_us']:.2f} | "
-               f"{best['old']['eval_us']:.1f} | {best['new']['eval_us']:.1f} | "
-               f"{best['new']['eval_us'] / best['old']['eval_us']:.2f} | {'yes' if same else 'NO'} |")
+        r = compare(scene, args.postures, args.seed, args.rounds, old_contacts, old_evaluate)
+        row = (f"| {scene} | {r['closings']} / {r['grasps']} / {r['contacts']} | {r['read_old']:.1f} | "
+               f"{r['read_new']:.1f} | {r['read_new'] / r['read_old']:.2f} | {r['eval_old']:.1f} | "
+               f"{r['eval_new']:.1f} | {r['eval_new'] / r['eval_old']:.2f} | {'yes' if r['identical'] else 'NO'} |")
         rows.append(row)
         print(row, flush=True)
+    plan_rows = []
+    if args.plans:
+        old_tree = worktree(args.commit)
+        plan_rows = ["| scene | tested old / new | Q_LP old | Q_LP new | best grasp old / new | search old [s] "
+                     "| search new [s] |", "|---|---|---|---|---|---|---|"]
+        for k, scene in enumerate(args.scenes):
+            order = [("old", old_tree), ("new", ROOT)]
+            runs = {key: run_plan(tree, scene) for key, tree in (order if k % 2 == 0 else order[::-1])}
+            o, n = runs["old"], runs["new"]
+            row = (f"| {scene} | {o['tested']} / {n['tested']} | {o['q_lp']} | {n['q_lp']} | {o['best']} / "
+                   f"{n['best']} | {o['time']:.1f} | {n['time']:.1f} |")
+            plan_rows.append(row)
+            print(row, flush=True)
     load_end = os.getloadavg()
     text = [f"# Contact reading and grasp building: this tree ({head}) against {args.commit}, side by side", "",
             f"`python benchmarks/contact_reading.py --commit {args.commit} --postures {args.postures} "
-            f"--repeats {args.repeats} --rounds {args.rounds} --seed {args.seed}` on {platform.machine()}, "
-            f"{os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {time.time() - start:.0f} s; load average "
-            f"{load_start[0]:.1f} at the start, {load_end[0]:.1f} at the end (shared machine; the sides run "
-            "interleaved in alternating order; each figure is the fastest of "
-            f"{args.rounds} × {args.repeats} passes).", "",
-            "Barrett hand, paper defaults; the same seeded postures on both sides. 'read' = "
-            "ContactReader.read per closing (SceneGraph pairs -> ordered, merged contacts); 'evaluate' = "
-            "GraspSimulator._evaluate per tested grasp with the FC test replaced by its recorded result. "
-            "'identical': every run on both sides produced the same digest (bit-identical contacts and "
-            "grasps).", "", *rows, ""]
+            f"--rounds {args.rounds} --seed {args.seed}{' --plans' if args.plans else ''}` on "
+            f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy "
+            f"{np.__version__}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {time.time() - start:.0f} s; "
+            f"load average {load_start[0]:.1f} at the start, {load_end[0]:.1f} at the end (shared machine).", "",
+            "Barrett hand, paper defaults, the same recorded closings for both sides, replayed in one process, "
+            "the sides alternating pass by pass; each figure is the least CPU time per closing (read) or per "
+            "tested grasp (evaluate, the FC test replaced by its recorded result) over the passes. "
+            "'bit-identical': every contact (link, point, normal, distance) and every grasp (Q_LP, FC, "
+            "pose, joints, open joints, stops) of the two sides are equal bit for bit.", "", *rows, ""]
+    if plan_rows:
+        text += ["Whole plans (Barrett, μ = 1, 70 iterations, Q_LP, seed 0), each in its own subprocess, the "
+                 "sides in alternating order; search times are single wall-clock runs on the shared machine "
+                 "(noisy: the read and evaluate ratios above are the measurement).", "", *plan_rows, ""]
     Path(args.out).write_text("\n".join(text), encoding="utf-8")
     print(f"wrote {args.out}")
     return 0

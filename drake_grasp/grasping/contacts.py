@@ -127,7 +127,7 @@ class ContactReader:
             # each triangle's box grown by PROJECTION_RADIUS: lo (3) then hi (3)
             self._tri_box = np.hstack([self._tris.min(axis=1) - PROJECTION_RADIUS,
                                        self._tris.max(axis=1) + PROJECTION_RADIUS])
-            # cells of PROJECTION_RADIUS: each holds the triangles within ~R..2R of it
+            # cells of PROJECTION_RADIUS: a point's cell lists every triangle whose grown box meets it
             self._grid = _TriangleGrid(self._tri_box[:, :3], self._tri_box[:, 3:], PROJECTION_RADIUS)
 
     def read(self, pairs) -> tuple[Contact, ...]:
@@ -200,7 +200,7 @@ class ContactReader:
             active = s >= s.max(axis=1, keepdims=True) - _ON_FACE  # the faces the point lies on
             n_face = normals[active.argmax(axis=1)]  # the first of them
             out[at] = -n_face  # the interior of a face (or of coplanar faces)
-            flat = ((n_face @ normals.T >= _COPLANAR) | ~active).all(axis=1)
+            flat = ((n_face @ normals.T >= _COPLANAR) | ~active).all(axis=1)  # all within 1° of the first
             if not flat.all():
                 corners += [(at[a], normals[active[a]]) for a in np.flatnonzero(~flat).tolist()]
         if corners:
@@ -242,8 +242,9 @@ class ContactReader:
         q = trimesh.triangles.closest_point(self._tris[tri], p)
         d = np.sqrt(((q - p) ** 2).sum(axis=1))
         # owner is sorted: one segment of candidate faces per point that has any
-        start = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-        seg = np.cumsum(np.r_[False, owner[1:] != owner[:-1]])
+        change = owner[1:] != owner[:-1]
+        start = np.flatnonzero(np.concatenate(([True], change)))
+        seg = np.concatenate(([0], np.cumsum(change)))  # each candidate's segment
         best = np.minimum.reduceat(d, start)[seg]  # each candidate's point's least distance
         local = np.where(d == best, np.arange(len(d)) - start[seg], len(d))
         first = start + np.minimum.reduceat(local, start)  # each point's first nearest face
