@@ -189,3 +189,24 @@ def test_projection_equals_brute_force_over_all_faces(mug):
             np.testing.assert_array_equal(ni, n[i])
         else:
             assert qi is None and ni is None
+
+
+def test_closest_points_are_trimesh_bit_for_bit():
+    """The branch-free closest points equal trimesh.triangles.closest_point exactly, also for
+    points at vertices, on edges, in the plane, and for slivers and zero-area triangles."""
+    from drake_grasp.grasping.contacts import _closest_on_triangles, _triangle_pack
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        m = int(rng.integers(1, 200))
+        tris = rng.normal(size=(m, 3, 3)) * rng.uniform(1e-3, 0.1, size=(m, 1, 1))
+        p = rng.normal(size=(m, 3)) * 0.05
+        k = m // 4
+        p[:k] = tris[:k, trial % 3]  # at a vertex
+        p[k:2 * k] = 0.3 * tris[k:2 * k, 0] + 0.7 * tris[k:2 * k, 2]  # on an edge
+        if trial % 5 == 0:
+            tris[-1, 2] = 0.5 * (tris[-1, 0] + tris[-1, 1])  # zero area (a, b, c on a line)
+            tris[-2, 1] = tris[-2, 2]  # b == c
+        expected = trimesh.triangles.closest_point(tris, p)
+        got = _closest_on_triangles(_triangle_pack(tris), p)
+        assert got.tobytes() == expected.tobytes()

@@ -11,13 +11,14 @@ A non-convex object is simulated with its convex pieces, whose hulls deviate fro
 surface by up to ~1-2 mm and 30° in normal (CoACD); with ``project`` each contact is moved to
 the nearest point of the true mesh within :data:`PROJECTION_RADIUS` and takes the mesh's
 normal there (the mean over the faces sharing that point). Candidate triangles come from a
-uniform grid over their boxes; the closest points are ``trimesh.triangles.closest_point``.
+uniform grid over their boxes; the closest points are Ericson's (the arithmetic of
+``trimesh.triangles.closest_point``, in fewer array operations).
 
 **Order** (deterministic): by link in the hand's link order (palm first), then by the
 point's x, y, z. The first contact is the FC test's reduction point c_1.
 
 **Cost.** A closing has a handful of pairs, so :meth:`ContactReader.read` works on all of them
-at once: one grid look-up and one ``closest_point`` call for the projection, one plane test per
+at once: one grid look-up and one closest-point evaluation for the projection, one plane test per
 touched piece for the normals, plain floats for the merge. The arithmetic of each contact is
 the one described above, so the contacts do not depend on how they were batched.
 """
@@ -77,8 +78,12 @@ class _TriangleGrid:
         cid = self._linear(ijk)
         order = np.argsort(cid, kind="stable")
         self._tri = tri[order]
-        self._ids, self._start = np.unique(cid[order], return_index=True)
-        self._end = np.append(self._start[1:], len(order))
+        ids, start = np.unique(cid[order], return_index=True)
+        end = np.append(start[1:], len(order))
+        # a closing asks for a handful of points: plain Python finds their cells
+        self._cells = dict(zip(ids.tolist(), zip(start.tolist(), end.tolist())))
+        self._origin, self._shape = tuple(self.origin.tolist()), tuple(int(v) for v in self.shape)
+        self._empty = np.zeros(0, dtype=np.int64)
 
     def _linear(self, ijk: np.ndarray) -> np.ndarray:
         nx, ny = int(self.shape[0]), int(self.shape[1])
@@ -87,14 +92,63 @@ class _TriangleGrid:
     def candidates(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The boxes overlapping the cell of each of (n, 3) points: (box indices, owning point),
         point by point, each point's boxes in the grid's order (none outside the grid)."""
-        ijk = np.floor((points - self.origin) / self.cell).astype(np.int64)
-        cid = self._linear(ijk)
-        i = np.minimum(np.searchsorted(self._ids, cid), len(self._ids) - 1)
-        hit = np.all((ijk >= 0) & (ijk < self.shape), axis=1) & (self._ids[i] == cid)
-        start, count = self._start[i], np.where(hit, self._end[i] - self._start[i], 0)
-        owner = np.repeat(np.arange(len(points)), count)
-        local = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
-        return self._tri[start[owner] + local], owner
+        (ox, oy, oz), (nx, ny, nz), cell, cells = self._origin, self._shape, self.cell, self._cells
+        slices, owners, counts = [], [], []
+        for k, (x, y, z) in enumerate(points.tolist()):
+            i, j, m = math.floor((x - ox) / cell), math.floor((y - oy) / cell), math.floor((z - oz) / cell)
+            if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz:
+                span = cells.get(i + nx * (j + ny * m))
+                if span is not None:
+                    slices.append(self._tri[span[0]:span[1]])
+                    owners.append(k)
+                    counts.append(span[1] - span[0])
+        if not slices:
+            return self._empty, self._empty
+        return np.concatenate(slices), np.repeat(owners, counts)
+
+
+_ONES = np.ones(3)
+
+
+def _triangle_pack(tris: np.ndarray) -> np.ndarray:
+    """(T, 6, 3) per triangle: its corners a, b, c and the edges b - a, c - a, c - b [m]."""
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    return np.ascontiguousarray(np.stack([a, b, c, b - a, c - a, c - b], axis=1))
+
+
+def _closest_on_triangles(pack: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Closest points (m, 3) of triangles ``pack`` (m, 6, 3) to points p (m, 3), row by row.
+
+    Ericson's ClosestPtPointTriangle (Real-Time Collision Detection, §5.1.5): the Voronoi
+    region of p (vertex a, b, c, edge ab, ac, bc or the face) decides the formula. This is
+    the arithmetic of ``trimesh.triangles.closest_point`` operation for operation (the same
+    bits, tests/test_contact_reader.py), branch-free: every region's point is computed for
+    every row and one is chosen, fewer numpy calls than masking row sets for the ~100 rows a
+    closing projects. Triangles with a == b are left to trimesh (its special case).
+    """
+    m = len(p)
+    P = p[:, None, :] - pack[:, :3]  # p - a, p - b, p - c
+    D = np.dot((pack[:, 3:5, None, :] * P[:, None, :, :]).reshape(-1, 3), _ONES).reshape(m, 2, 3)
+    d1, d3, d5 = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]  # ab · (p - a), ab · (p - b), ab · (p - c)
+    d2, d4, d6 = D[:, 1, 0], D[:, 1, 1], D[:, 1, 2]  # ac · (p - a), ac · (p - b), ac · (p - c)
+    vc, vb, va = d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4
+    d43, d56 = d4 - d3, d5 - d6
+    region = np.argmax(np.stack([
+        (d1 <= 0.0) & (d2 <= 0.0),  # vertex a
+        (d3 >= 0.0) & (d4 <= d3),  # vertex b
+        (vc <= 0.0) & (d1 >= 0.0) & (d3 <= 0.0),  # edge ab
+        (d6 >= 0.0) & (d5 <= d6),  # vertex c
+        (vb <= 0.0) & (d2 >= 0.0) & (d6 <= 0.0),  # edge ac
+        (va <= 0.0) & (d43 >= 0.0) & (d56 >= 0.0),  # edge bc
+        np.ones(m, dtype=bool)]), axis=0)  # the face: the first region that holds
+    a, b, c, ab, ac, cb = (pack[:, k] for k in range(6))
+    with np.errstate(divide="ignore", invalid="ignore"):  # the regions a row is not in
+        on_ab = a + (d1 / (d1 - d3))[:, None] * ab
+        on_ac = a + (d2 / (d2 - d6))[:, None] * ac
+        on_bc = b + (d43 / (d43 + d56))[:, None] * cb
+        denom = 1.0 / (va + vb + vc)
+        face = a + ab * (vb * denom)[:, None] + ac * (vc * denom)[:, None]
+    return np.stack([a, b, on_ab, c, on_ac, on_bc, face], axis=1)[np.arange(m), region]
 
 
 class ContactReader:
@@ -124,6 +178,10 @@ class ContactReader:
             self._tris = np.asarray(mesh.triangles, dtype=float)
             self._tri_n = np.asarray(mesh.face_normals, dtype=float)
             self._tri_off = np.einsum("ij,ij->i", self._tri_n, self._tris[:, 0])
+            self._pack = _triangle_pack(self._tris)
+            self._collapsed = np.all(self._pack[:, 3] == 0.0, axis=1)  # a == b
+            if not self._collapsed.any():
+                self._collapsed = None
             # each triangle's box grown by PROJECTION_RADIUS: lo (3) then hi (3)
             self._tri_box = np.hstack([self._tris.min(axis=1) - PROJECTION_RADIUS,
                                        self._tris.max(axis=1) + PROJECTION_RADIUS])
@@ -239,7 +297,10 @@ class ContactReader:
         tri, owner, p = tri[keep], owner[keep], p[keep]
         if not len(tri):
             return out_q, out_n, found
-        q = trimesh.triangles.closest_point(self._tris[tri], p)
+        if self._collapsed is not None and self._collapsed[tri].any():
+            q = trimesh.triangles.closest_point(self._tris[tri], p)
+        else:
+            q = _closest_on_triangles(self._pack[tri], p)
         d = np.sqrt(((q - p) ** 2).sum(axis=1))
         # owner is sorted: one segment of candidate faces per point that has any
         change = owner[1:] != owner[:-1]
