@@ -19,7 +19,9 @@ normals, distances, links; Q_LP, FC, joints, open joints).
 With ``--plans`` a git worktree of ``--commit`` is made under ``$TMPDIR`` (or reused) and each
 side runs a whole plan per scene (the paper's defaults: 70 iterations, Q_LP, seed 0) in its
 own subprocess; the table compares tested grasps, Q_LP, the best grasp (a digest of its pose,
-joints and contacts) and the search time. Writes ``benchmarks/results/contact_reading.md``.
+joints and contacts) and the search time (``--plan-commit``: another commit for this part, e.g.
+main before a merge, when other parts of the plan changed since ``--commit``). Writes
+``benchmarks/results/contact_reading.md``.
 """
 
 from __future__ import annotations
@@ -160,6 +162,8 @@ def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evalua
 
 
 def worktree(commit: str) -> Path:
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", commit], check=True, capture_output=True,
+                            text=True).stdout.strip()
     path = Path(tempfile.gettempdir()) / f"drake_grasp-{commit}"
     if not (path / "drake_grasp").is_dir():
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), commit],
@@ -184,6 +188,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
     p.add_argument("--plans", action="store_true", help="also compare whole seed-0 plans (70 iterations)")
+    p.add_argument("--plan-commit", help="the old side of --plans (default: --commit)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "contact_reading.md"))
     args = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
@@ -205,7 +210,7 @@ def main(argv=None) -> int:
         print(row, flush=True)
     plan_rows = []
     if args.plans:
-        old_tree = worktree(args.commit)
+        old_tree = worktree(args.plan_commit or args.commit)
         plan_rows = ["| scene | tested old / new | Q_LP old | Q_LP new | best grasp old / new | search old [s] "
                      "| search new [s] |", "|---|---|---|---|---|---|---|"]
         for k, scene in enumerate(args.scenes):
@@ -219,7 +224,8 @@ def main(argv=None) -> int:
     load_end = os.getloadavg()
     text = [f"# Contact reading and grasp building: this tree ({head}) against {args.commit}, side by side", "",
             f"`python benchmarks/contact_reading.py --commit {args.commit} --postures {args.postures} "
-            f"--rounds {args.rounds} --seed {args.seed}{' --plans' if args.plans else ''}` on "
+            f"--rounds {args.rounds} --seed {args.seed}{' --plans' if args.plans else ''}"
+            f"{' --plan-commit ' + args.plan_commit if args.plan_commit else ''}` on "
             f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy "
             f"{np.__version__}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {time.time() - start:.0f} s; "
             f"load average {load_start[0]:.1f} at the start, {load_end[0]:.1f} at the end (shared machine).", "",
@@ -229,7 +235,8 @@ def main(argv=None) -> int:
             "'bit-identical': every contact (link, point, normal, distance) and every grasp (Q_LP, FC, "
             "pose, joints, open joints, stops) of the two sides are equal bit for bit.", "", *rows, ""]
     if plan_rows:
-        text += ["Whole plans (Barrett, μ = 1, 70 iterations, Q_LP, seed 0), each in its own subprocess, the "
+        text += [f"Whole plans against {args.plan_commit or args.commit} (Barrett, μ = 1, 70 iterations, Q_LP, "
+                 "seed 0), each in its own subprocess, the "
                  "sides in alternating order; search times are single wall-clock runs on the shared machine "
                  "(noisy: the read and evaluate ratios above are the measurement).", "", *plan_rows, ""]
     Path(args.out).write_text("\n".join(text), encoding="utf-8")
