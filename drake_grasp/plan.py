@@ -69,6 +69,8 @@ result on stdout. Files are written atomically: never half-written. result.json 
   tested_grasps   grasps evaluated by the FC test; fc_grasps: those in force closure
   evaluations     starting postures simulated (1 + iterations × 5 with the defaults)
   interrupted     true if Ctrl-C (or should_stop) ended the search early
+  stopped         "time_limit" (--time-limit) or "evaluations" (--evaluations) when a budget
+                  ended the search, else null; the best so far is the result either way
   top             the K (--top) best distinct FC grasps, best first: the keys of "best" plus
                   "rank" (1 = best; top[0] is the best grasp) and their "r_ball"
   distinct        the thresholds of "distinct": {"translation" [m], "rotation" [rad],
@@ -153,6 +155,12 @@ class PlanConfig:
         validate_protocol: a physics protocol name (drake_grasp.validate): return the best of the
             distinct FC candidates that holds under it; None: no physics check.
         validate_mu: the check's μ (None: the protocol's, or the planned μ).
+        time_limit: [s] end the search after this much search time (set-up excluded; per
+            chain with ``workers``) and report the best so far. Where it stops depends on the
+            machine's speed: ``PlanResult.evaluations`` says where, and the same seed with
+            ``max_evaluations`` set to it reproduces the result exactly.
+        max_evaluations: end the search after this many starting postures (the reproducible
+            budget; the paper's 70 iterations are 351).
     """
 
     object: str
@@ -175,6 +183,8 @@ class PlanConfig:
     workers: int = 1
     validate_protocol: str | None = None
     validate_mu: float | None = None
+    time_limit: float | None = None
+    max_evaluations: int | None = None
 
     def validate(self) -> None:
         """Checks every field before any work; raises InputError with a one-line message."""
@@ -208,6 +218,12 @@ class PlanConfig:
         _check_int("top (--top)", self.top, 1, "how many distinct best grasps to keep")
         _check_int("workers (--workers)", self.workers, 1, "annealing chains in parallel "
                    "processes, e.g. the number of cores")
+        if self.time_limit is not None:
+            _check_number("time limit (--time-limit)", self.time_limit, low=0.0,
+                          hint="seconds of search, e.g. 2")
+        if self.max_evaluations is not None:
+            _check_int("evaluations (--evaluations)", self.max_evaluations, 1,
+                       "starting postures to simulate; 70 iterations are 351")
         self.distinct.validate()
         if self.validate_protocol is not None or self.validate_mu is not None:
             from drake_grasp.validate.protocols import get_protocol
@@ -268,7 +284,9 @@ class PlanResult:
         evaluations: starting postures simulated.
         history: one :class:`~drake_grasp.anneal.IterationRecord` per SA iteration (costs:
             Q_LP, or -r_ball with the r_ball objective).
-        interrupted: the search was stopped early.
+        interrupted: the search was stopped early (Ctrl-C or ``should_stop``).
+        stopped: ``"time_limit"`` or ``"evaluations"`` when that budget of the config ended the
+            search, else None.
         viewer: the drake_grasp.viz viewer (with --meshcat or --out), else None.
         top: the K best distinct FC grasps (:class:`RankedGrasp`), best first.
         chains: one :class:`ChainSummary` per annealing chain (``workers`` of them).
@@ -295,6 +313,7 @@ class PlanResult:
     top: tuple = ()
     chains: tuple = ()
     validation: object | None = None
+    stopped: str | None = None
 
     @property
     def objective(self) -> str:
@@ -312,6 +331,8 @@ class PlanResult:
         params["objective"] = self.objective
         params["iterations"] = self.annealing.iterations
         params["annealing"] = self.annealing.to_dict()
+        params["time_limit_s"] = self.config.time_limit
+        params["max_evaluations"] = self.config.max_evaluations
         best = None
         if self.best is not None:
             best = grasp_to_json(self.best, p_FO, self.best_x_sp)
@@ -335,6 +356,7 @@ class PlanResult:
             "fc_grasps": int(self.fc_grasps),
             "evaluations": int(self.evaluations),
             "interrupted": bool(self.interrupted),
+            "stopped": self.stopped,
             "top": [dict(grasp_to_json(r.grasp, p_FO, r.x_sp), rank=i + 1,
                          r_ball=finite_or_none(r.r_ball)) for i, r in enumerate(self.top)],
             "distinct": self.config.distinct.to_dict(),
@@ -354,6 +376,8 @@ class PlanResult:
         def fmt(v):
             return "—" if v is None else f"{v:.3f}"
         tail = " (interrupted)" if self.interrupted else ""
+        if self.stopped is not None:
+            tail += f" (stopped by the {self.stopped.replace('_', ' ')} after {self.evaluations} evaluations)"
         if self.validation is not None:
             v = self.validation
             tail += (f"  {v.validation.protocol.name} {v.validation.score}/"
@@ -369,8 +393,10 @@ class PlanResult:
         """What to try when no grasp is in force closure (None when one is)."""
         if self.best is not None:
             return None
+        more = {"time_limit": "a longer --time-limit", "evaluations": "more --evaluations"}.get(
+            self.stopped, "more --iterations")
         return (f"no force-closure grasp found in {len(self.history)} iterations "
-                f"({self.tested_grasps} grasps tested): try more --iterations or another "
+                f"({self.evaluations} postures, {self.tested_grasps} grasps tested): try {more} or another "
                 "--seed, a larger --mu, or fewer --environment obstacles (an object much "
                 "larger than the hand cannot be enclosed)")
 
@@ -552,14 +578,28 @@ class Planner:
             bar.set_postfix_str(f"best {_fmt(search.best_cost, config.quality)}, "
                                 f"FC {search.fc}/{search.tested}", refresh=False)
 
+        budget = []  # which of the config's budgets ended the search
+
+        def stop() -> bool:
+            if should_stop is not None and should_stop():
+                return True
+            if config.max_evaluations is not None and search.evaluations >= config.max_evaluations:
+                budget.append("evaluations")
+                return True
+            if config.time_limit is not None and time.perf_counter() - start >= config.time_limit:
+                budget.append("time_limit")
+                return True
+            return False
+
         start = time.perf_counter()
         try:
             result = anneal(search, lower, upper, np.random.default_rng(seed), params,
                             periodic=periodic(len(hand.preshape_lower)), callback=advance,
-                            should_stop=should_stop)
+                            should_stop=stop)
         finally:
             bar.close()
         elapsed = time.perf_counter() - start
+        stopped = budget[0] if budget else None
         # search.best is the best grasp simulated; it equals result.best_x's unless an interrupt
         # fell between the simulation and the annealer's bookkeeping.
 
@@ -572,7 +612,10 @@ class Planner:
             recorder.finish()
             if best is not None:
                 viewer.show_grasp(scene, best, mu=sim_config.mu, edges=sim_config.edges)
-        if result.stopped_early:
+        if stopped is not None:
+            log.info("search ended by its %s after %d evaluations (%d of %d iterations)",
+                     stopped.replace("_", " "), search.evaluations, len(result.history), params.iterations)
+        elif result.stopped_early:
             log.warning("search stopped after %d of %d iterations; reporting the best so far",
                         len(result.history), params.iterations)
         chain = ChainSummary(seed=seed, best_cost=search.best_cost, time_s=elapsed,
@@ -582,8 +625,8 @@ class Planner:
                              best_x_sp=search.best_x, q_lp=q_lp, r_ball=r_ball, time_s=elapsed,
                              setup_time_s=self.setup_time_s, tested_grasps=search.tested,
                              fc_grasps=search.fc, evaluations=search.evaluations,
-                             history=result.history, interrupted=result.stopped_early,
-                             viewer=viewer, top=top, chains=(chain,))
+                             history=result.history, interrupted=result.stopped_early and stopped is None,
+                             viewer=viewer, top=top, chains=(chain,), stopped=stopped)
         if write:
             planned = _validated(planned)
         if config.out is not None and write:
@@ -697,7 +740,7 @@ def _run_chain(config: PlanConfig) -> dict:
     return {"best": result.best, "best_x_sp": result.best_x_sp,
             "top": [(r.grasp, r.cost, r.x_sp) for r in result.top],
             "history": result.history, "evaluations": result.evaluations,
-            "interrupted": result.interrupted, "chain": result.chains[0]}
+            "interrupted": result.interrupted, "stopped": result.stopped, "chain": result.chains[0]}
 
 
 def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, should_stop):
@@ -738,7 +781,7 @@ def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, s
     chains = [{"best": main.best, "best_x_sp": main.best_x_sp,
                "top": [(r.grasp, r.cost, r.x_sp) for r in main.top], "history": main.history,
                "evaluations": main.evaluations, "interrupted": main.interrupted,
-               "chain": main.chains[0]}] + others
+               "stopped": main.stopped, "chain": main.chains[0]}] + others
     win = min(range(len(chains)), key=lambda i: (chains[i]["chain"].best_cost, i))
     w = chains[win]
     collector = _collector(config)
@@ -754,7 +797,8 @@ def _plan_parallel(config: PlanConfig, *, planner: Planner, progress, on_step, s
         fc_grasps=sum(c["chain"].fc_grasps for c in chains),
         evaluations=sum(c["evaluations"] for c in chains), history=w["history"],
         interrupted=main.interrupted, top=_ranked(collector.best(), obj, sim_config),
-        chains=tuple(c["chain"] for c in chains))
+        chains=tuple(c["chain"] for c in chains),
+        stopped=next((c["stopped"] for c in chains if c["stopped"] is not None), None))
     if planned.viewer is not None and best is not None:
         planned.viewer.show_grasp(planner.scene, best, mu=sim_config.mu, edges=sim_config.edges)
     planned = _validated(planned)
@@ -801,6 +845,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"friction-cone sides in [3, {MAX_EDGES}] (default: the simulator's, 8)")
     p.add_argument("--iterations", type=integer, metavar="N",
                    help=f"SA iterations (default {AnnealingParams.iterations}, Table 2)")
+    p.add_argument("--time-limit", type=finite_float, metavar="S",
+                   help="end the search after S seconds and report the best so far (where it "
+                        "stops depends on the machine: result.json's evaluations with "
+                        "--evaluations reproduces it)")
+    p.add_argument("--evaluations", type=integer, metavar="N",
+                   help="end the search after N starting postures (70 iterations are 351)")
     p.add_argument("--seed", type=integer, metavar="N",
                    help="random seed (default: drawn, and recorded in the result)")
     p.add_argument("--objective", choices=OBJECTIVES,
@@ -836,7 +886,8 @@ def config_from_args(args: argparse.Namespace) -> PlanConfig:
                       iterations=args.iterations, seed=args.seed, objective=args.objective,
                       contact_model=args.contact_model, out=args.out, meshcat=args.meshcat,
                       meshcat_host=args.meshcat_host, json=args.json, top=args.top,
-                      workers=args.workers,
+                      workers=args.workers, time_limit=args.time_limit,
+                      max_evaluations=args.evaluations,
                       validate_protocol=args.validate, validate_mu=args.validate_mu)
 
 

@@ -226,6 +226,9 @@ BAD = [
     (["--object", "plane.obj", "--out", "{d}/a_file/sub"], "not a directory"),
     (["--object", "plane.obj", "--out", "{d}/a_file"], "not a directory"),
     (["--scale", "1"], "--object"),
+    (["--object", "plane.obj", "--time-limit", "0"], "time limit (--time-limit)"),
+    (["--object", "plane.obj", "--time-limit", "nan"], "--time-limit"),
+    (["--object", "plane.obj", "--evaluations", "0"], "evaluations (--evaluations)"),
 ]
 
 
@@ -396,6 +399,47 @@ def test_ctrl_c_keeps_the_best_so_far(capsys, fake_sim, box, tmp_path):
     finite = [o.best.q_lp for o in fake_sim.log if o.best.force_closure]
     assert result["q_lp"] == min(finite)
     assert len(result["history"]) == 2  # level 1 complete, level 2 partial
+
+
+def test_evaluation_budget_ends_the_search_with_the_best_so_far(capsys, fake_sim, box, tmp_path):
+    code, out, err = run_main(capsys, "--object", box, "--seed", 2, "--evaluations", 7,
+                              "--out", tmp_path / "e")
+    assert code == 0, err
+    result = read_result(tmp_path / "e")
+    assert len(fake_sim.log) == 7 and result["evaluations"] == 7
+    assert result["stopped"] == "evaluations" and result["interrupted"] is False
+    assert result["params"]["max_evaluations"] == 7 and result["params"]["time_limit_s"] is None
+    finite = [o.best.q_lp for o in fake_sim.log if o.best.force_closure]
+    assert result["q_lp"] == min(finite)
+    assert "stopped by the evaluations after 7 evaluations" in out
+
+
+def test_time_limit_ends_the_search_and_the_evaluations_reproduce_it(capsys, fake_sim, box,
+                                                                      tmp_path, monkeypatch):
+    import time
+
+    run = fake_sim.run
+
+    def slow(self, x_sp):  # 20 ms per posture: a 0.3 s limit stops after ~15 of 351
+        time.sleep(0.02)
+        return run(self, x_sp)
+
+    monkeypatch.setattr(fake_sim, "run", slow)
+    code, _, err = run_main(capsys, "--object", box, "--seed", 4, "--time-limit", 0.3,
+                            "--out", tmp_path / "t")
+    assert code == 0, err
+    timed = read_result(tmp_path / "t")
+    assert timed["stopped"] == "time_limit" and timed["interrupted"] is False
+    assert timed["params"]["time_limit_s"] == 0.3
+    assert 1 <= timed["evaluations"] < 351 and len(fake_sim.log) == timed["evaluations"]
+    assert 0.3 <= timed["time_s"] < 0.3 + 0.5  # stops before the first posture past the limit
+    fake_sim.log.clear()
+    code, _, err = run_main(capsys, "--object", box, "--seed", 4, "--evaluations",
+                            timed["evaluations"], "--out", tmp_path / "r")
+    assert code == 0, err
+    again = read_result(tmp_path / "r")
+    assert again["stopped"] == "evaluations" and again["evaluations"] == timed["evaluations"]
+    assert again["best"] == timed["best"] and again["history"] == timed["history"]
 
 
 def test_no_force_closure_grasp(capsys, fake_sim, box, tmp_path):
