@@ -358,18 +358,19 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     * If some contact's torques fill its plane, cone(T) = R³ iff the others' torques lie
       strictly on both sides of that plane: one candidate normal, u = d_i.
     * If every sector is pointed, cone(T) is spanned by the 2c bounding torques, so the
-      candidate planes are those through two of them (u = e_a × e_b): 3 + 4·C(c, 2) normals
+      candidate planes are those through two of them (u = e_a × e_b): C(2c, 2) normals
       instead of the all-pairs test's 3c + m²·C(c, 2).
 
     Each candidate is tested on every torque with the margin of :func:`_positively_span`, so
     the verdict is that of the all-pairs test. That margin, tol · scale · |u| with scale the
-    largest torque component, is first checked against ``bound`` >= scale (known before the
-    torques: :meth:`ForceClosureLP._fill`): a plane clearly passed or clearly failed needs
-    neither scale nor, for the pointed sectors, |u| (|e_a × e_b| <= 3 scale²); only a torque
-    within that bound's margin of a candidate plane computes them. ``skew`` holds the arms d_i
-    as the flattened rows d_i × e_c. A sector with a face within 1e-12 (relative) of d_i (d_i
-    on the cone's boundary: a half plane, or a vanishing arm) returns None: the caller then
-    runs the all-pairs test.
+    largest torque component, is bounded by ``bound`` >= scale (known before the torques:
+    :meth:`ForceClosureLP._fill`), and |e_a × e_b| <= 3 scale²: a plane that the torques
+    (for pointed sectors, already the bounding ones) pass by more than the bounded margin
+    passes, and one with no torque on a side fails, without computing scale or |u|; only
+    the cases in between take the exact margin. ``skew`` holds the arms d_i as the flattened
+    rows d_i × e_c. A sector with a face within 1e-12 (relative) of d_i (d_i on the cone's
+    boundary: a half plane, or a vanishing arm) returns None: the caller then runs the
+    all-pairs test.
     """
     X = W_flat[plan.faces]
     T = X[0]  # (c*m, 3) the others' torques
