@@ -204,6 +204,41 @@ def hot_path_lines(cases, rounds, reps):
     return [line.replace("LOAD", load) for line in lines]
 
 
+def headline_lines(cases, rounds, reps):
+    """Issue 12's figure: one whole ``force_closure(..., validate=False)`` (n = 4, m = 8, program
+    reused) with each code's default LP form and today's other form, all taking turns in every
+    round so that they share the machine's load; median and 10th percentile over the rounds."""
+    codes = {"today": importlib.import_module("drake_grasp.closure"), BEFORE: load_baseline(BEFORE),
+             BASELINE: load_baseline(BASELINE)}
+    runs = {("today", "dual (default)"): {}, ("today", "primal"): {"form": "primal"},
+            (BEFORE, "primal (its default)"): {}, (BASELINE, "primal (its default)"): {}}
+    load_start = " ".join(_load())
+    lines = ["## The FC test, n = 4, m = 8, program reused: each code's default side by side", "",
+             f"`force_closure(points, normals, mu, 8, validate=False)` as the grasp simulation calls it; the",
+             f"codes take turns in each of {rounds} rounds of {reps} tests; median (10th percentile) of the",
+             "rounds' mean per test [µs]. LOAD", "",
+             "| case | " + " | ".join(f"{code}, {form}" for code, form in runs) + f" | today's default / {BEFORE}'s |",
+             "|---|" + "---|" * (len(runs) + 1)]
+    for name, points, normals, mu in cases:
+        times = {key: [] for key in runs}
+        for key, kwargs in runs.items():
+            codes[key[0]].force_closure(points, normals, mu, 8, validate=False, **kwargs)  # builds the program
+        clock = time.perf_counter
+        for _ in range(rounds):
+            for key, kwargs in runs.items():
+                test = codes[key[0]].force_closure
+                start = clock()
+                for _ in range(reps):
+                    test(points, normals, mu, 8, validate=False, **kwargs)
+                times[key].append((clock() - start) / reps)
+        cells = [f"{us(np.median(v))} ({us(np.percentile(v, 10))})" for v in times.values()]
+        ratio = np.median(times[("today", "dual (default)")]) / np.median(times[(BEFORE, "primal (its default)")])
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {ratio:.2f} |")
+        print(lines[-1], flush=True)
+    load = f"Load average {load_start} at the start, {' '.join(_load())} at the end."
+    return [line.replace("LOAD", load) for line in lines] + [""]
+
+
 def search_contact_sets(scenes, iterations, seed):
     """The (points, normals, mu, m) of every FC test the simulation runs in short plans of ``scenes``.
 
@@ -343,6 +378,9 @@ def main() -> None:
     hot_cases = [("Liu, μ = 0.5", liu_p, liu_n, 0.5, 0, "a plane"), ("Liu, μ = 0.5", liu_p, liu_n, 0.5, 2, "pointed"),
                  ("Liu, μ = 0.3", liu_p, liu_n, 0.3, 0, "pointed"),
                  ("4 collinear contacts, μ = 1", COLLINEAR_POINTS, COLLINEAR_NORMALS, 1.0, 0, "-")]
+    headline = headline_lines([("Liu, μ = 0.3 (not FC: LP infeasible)", liu_p, liu_n, 0.3),
+                               ("Liu, μ = 0.5 (FC)", liu_p, liu_n, 0.5)], 4 if args.quick else 30, 100 if args.quick else 200)
+    print("\n".join(headline), flush=True)
     hot = hot_path_lines(hot_cases, hot_rounds, hot_reps)
     search = search_lines(("cube", "mug"), 3 if args.quick else 10, 0, 2 if args.quick else 5)
     print("\n".join(search), flush=True)
@@ -394,7 +432,8 @@ def main() -> None:
         "ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
         "",
-        *lines, *summary, "", *hot, "", *search, *table_1_lines(liu_p, liu_n), "",
+        *headline, "## Fig. 5: the paper's test against ray shooting", "", *lines, *summary, "", *hot, "", *search,
+        *table_1_lines(liu_p, liu_n), "",
     ])
     print("\n".join(summary))
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
