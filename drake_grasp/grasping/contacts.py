@@ -107,48 +107,55 @@ class _TriangleGrid:
         return np.concatenate(slices), np.repeat(owners, counts)
 
 
-_ONES = np.ones(3)
-
-
 def _triangle_pack(tris: np.ndarray) -> np.ndarray:
-    """(T, 6, 3) per triangle: its corners a, b, c and the edges b - a, c - a, c - b [m]."""
+    """(6, 3, T) the corners a, b, c and the edges b - a, c - a, c - b of triangles (T, 3, 3) [m],
+    coordinate-major: the closest-point arithmetic then runs along contiguous rows of T."""
     a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
-    return np.ascontiguousarray(np.stack([a, b, c, b - a, c - a, c - b], axis=1))
+    return np.ascontiguousarray(np.stack([a, b, c, b - a, c - a, c - b]).transpose(0, 2, 1))
 
 
 def _closest_on_triangles(pack: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Closest points (m, 3) of triangles ``pack`` (m, 6, 3) to points p (m, 3), row by row.
+    """Closest points (m, 3) of triangles ``pack`` (6, 3, m) to points p (m, 3), row by row.
 
     Ericson's ClosestPtPointTriangle (Real-Time Collision Detection, §5.1.5): the Voronoi
     region of p (vertex a, b, c, edge ab, ac, bc or the face) decides the formula. This is
     the arithmetic of ``trimesh.triangles.closest_point`` operation for operation (the same
-    bits, tests/test_contact_reader.py), branch-free: every region's point is computed for
-    every row and one is chosen, fewer numpy calls than masking row sets for the ~100 rows a
-    closing projects. Triangles with a == b are left to trimesh (its special case).
+    bits, tests/test_contact_reader.py; its dot products are ((x + y) + z) sums), but
+    branch-free and coordinate-major: every region's point is computed for every row and one
+    is chosen, in a few dozen operations on rows of m numbers. Triangles with a == b are left
+    to trimesh (its special case).
     """
     m = len(p)
-    P = p[:, None, :] - pack[:, :3]  # p - a, p - b, p - c
-    D = np.dot((pack[:, 3:5, None, :] * P[:, None, :, :]).reshape(-1, 3), _ONES).reshape(m, 2, 3)
-    d1, d3, d5 = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]  # ab · (p - a), ab · (p - b), ab · (p - c)
-    d2, d4, d6 = D[:, 1, 0], D[:, 1, 1], D[:, 1, 2]  # ac · (p - a), ac · (p - b), ac · (p - c)
-    vc, vb, va = d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4
-    d43, d56 = d4 - d3, d5 - d6
-    region = np.argmax(np.stack([
-        (d1 <= 0.0) & (d2 <= 0.0),  # vertex a
-        (d3 >= 0.0) & (d4 <= d3),  # vertex b
-        (vc <= 0.0) & (d1 >= 0.0) & (d3 <= 0.0),  # edge ab
-        (d6 >= 0.0) & (d5 <= d6),  # vertex c
-        (vb <= 0.0) & (d2 >= 0.0) & (d6 <= 0.0),  # edge ac
-        (va <= 0.0) & (d43 >= 0.0) & (d56 >= 0.0),  # edge bc
-        np.ones(m, dtype=bool)]), axis=0)  # the face: the first region that holds
-    a, b, c, ab, ac, cb = (pack[:, k] for k in range(6))
+    P = p.T[None] - pack[:3]  # p - a, p - b, p - c: (3, xyz, m)
+    prod = pack[3:5, None] * P[None]  # (ab, ac) x (p - a, p - b, p - c) per coordinate
+    D = ((prod[:, :, 0] + prod[:, :, 1]) + prod[:, :, 2]).reshape(6, m)  # the dot products
+    # D's rows: d1 d3 d5 (ab · (p - a), (p - b), (p - c)), d2 d4 d6 (the same with ac)
+    G = D[_V_TERMS].reshape(4, 3, m)
+    V = G[0] * G[1] - G[2] * G[3]  # vc = d1 d4 - d3 d2, vb = d5 d2 - d1 d6, va = d3 d6 - d5 d4
+    E = D[[4, 2]] - D[[1, 5]]  # d4 - d3, d5 - d6
+    S = np.concatenate([D, V, E, -E[1:]])  # rows d1 d3 d5 d2 d4 d6 vc vb va d43 d56 -d56
+    # the regions' tests are signs of S's rows (x - y <= 0 exactly when x <= y); the first
+    # region whose three tests hold is the one
+    signs = np.concatenate([S <= 0.0, S >= 0.0, np.ones((1, m), dtype=bool)])[_REGION_TESTS]
+    region = (signs[0] & signs[1] & signs[2]).argmax(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):  # the regions a row is not in
-        on_ab = a + (d1 / (d1 - d3))[:, None] * ab
-        on_ac = a + (d2 / (d2 - d6))[:, None] * ac
-        on_bc = b + (d43 / (d43 + d56))[:, None] * cb
-        denom = 1.0 / (va + vb + vc)
-        face = a + ab * (vb * denom)[:, None] + ac * (vc * denom)[:, None]
-    return np.stack([a, b, on_ab, c, on_ac, on_bc, face], axis=1)[np.arange(m), region]
+        num = S[[0, 3, 9]]
+        t = num / (num - S[[1, 5, 11]])  # along ab, ac, bc: d1/(d1-d3), d2/(d2-d6), d43/(d43+d56)
+        on_edges = pack[[0, 0, 1]] + t[:, None] * pack[3:6]  # a + t ab, a + t ac, b + t (c - b)
+        denom = 1.0 / ((V[2] + V[1]) + V[0])
+        face = pack[0] + pack[3] * (V[1] * denom) + pack[4] * (V[0] * denom)
+    points = np.concatenate([pack[:2], on_edges[:1], pack[2:3], on_edges[1:], face[None]])
+    return points[region, :, np.arange(m)]
+
+
+_V_TERMS = [0, 2, 1, 4, 3, 5, 1, 0, 2, 3, 5, 4]  # D's rows for vc, vb, va: (d1 d5 d3)(d4 d2 d6) - (d3 d1 d5)(d2 d6 d4)
+# rows of the sign table (0-11: S <= 0, 12-23: S >= 0, 24: true) that each region tests, in
+# order: vertex a (d1 <= 0, d2 <= 0), vertex b (d3 >= 0, d4 <= d3), edge ab (vc <= 0, d1 >= 0,
+# d3 <= 0), vertex c (d6 >= 0, d5 <= d6), edge ac (vb <= 0, d2 >= 0, d6 <= 0), edge bc (va <= 0,
+# d4 - d3 >= 0, d5 - d6 >= 0), the face (always)
+_REGION_TESTS = np.array([[0, 13, 6, 17, 7, 8, 24],
+                          [3, 9, 12, 10, 15, 21, 24],
+                          [24, 24, 1, 24, 5, 22, 24]])
 
 
 class ContactReader:
@@ -179,14 +186,14 @@ class ContactReader:
             self._tri_n = np.asarray(mesh.face_normals, dtype=float)
             self._tri_off = np.einsum("ij,ij->i", self._tri_n, self._tris[:, 0])
             self._pack = _triangle_pack(self._tris)
-            self._collapsed = np.all(self._pack[:, 3] == 0.0, axis=1)  # a == b
+            self._collapsed = np.all(self._pack[3] == 0.0, axis=0)  # a == b
             if not self._collapsed.any():
                 self._collapsed = None
-            # each triangle's box grown by PROJECTION_RADIUS: lo (3) then hi (3)
-            self._tri_box = np.hstack([self._tris.min(axis=1) - PROJECTION_RADIUS,
-                                       self._tris.max(axis=1) + PROJECTION_RADIUS])
+            # each triangle's box grown by PROJECTION_RADIUS
+            self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
+            self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
             # cells of PROJECTION_RADIUS: a point's cell lists every triangle whose grown box meets it
-            self._grid = _TriangleGrid(self._tri_box[:, :3], self._tri_box[:, 3:], PROJECTION_RADIUS)
+            self._grid = _TriangleGrid(self._tri_lo, self._tri_hi, PROJECTION_RADIUS)
 
     def read(self, pairs) -> tuple[Contact, ...]:
         """The contacts of SignedDistancePairs (hand–object; others are ignored)."""
@@ -291,34 +298,40 @@ class ContactReader:
         out_q, out_n = np.full((n_pts, 3), np.nan), np.full((n_pts, 3), np.nan)
         found = np.zeros(n_pts, dtype=bool)
         tri, owner = self._grid.candidates(points)
-        p, box = points[owner], self._tri_box[tri]
-        keep = np.abs(np.einsum("ij,ij->i", self._tri_n[tri], p) - self._tri_off[tri]) <= R  # its plane
-        keep &= np.all((box[:, :3] <= p) & (p <= box[:, 3:]), axis=1)  # its box
+        p = points.take(owner, axis=0)
+        # the candidates whose plane and grown box hold the point
+        keep = np.abs(np.einsum("ij,ij->i", self._tri_n.take(tri, axis=0), p) - self._tri_off.take(tri)) <= R
+        keep &= ((self._tri_lo.take(tri, axis=0) <= p) & (p <= self._tri_hi.take(tri, axis=0))).all(axis=1)
         tri, owner, p = tri[keep], owner[keep], p[keep]
         if not len(tri):
             return out_q, out_n, found
         if self._collapsed is not None and self._collapsed[tri].any():
             q = trimesh.triangles.closest_point(self._tris[tri], p)
         else:
-            q = _closest_on_triangles(self._pack[tri], p)
+            q = _closest_on_triangles(self._pack.take(tri, axis=2), p)
         d = np.sqrt(((q - p) ** 2).sum(axis=1))
-        # owner is sorted: one segment of candidate faces per point that has any
-        change = owner[1:] != owner[:-1]
-        start = np.flatnonzero(np.concatenate(([True], change)))
-        seg = np.concatenate(([0], np.cumsum(change)))  # each candidate's segment
-        best = np.minimum.reduceat(d, start)[seg]  # each candidate's point's least distance
-        local = np.where(d == best, np.arange(len(d)) - start[seg], len(d))
-        first = start + np.minimum.reduceat(local, start)  # each point's first nearest face
-        ok = ~(best[start] > R)
-        near = np.flatnonzero(d <= best + 1e-9)  # the faces sharing the nearest point
-        a = np.searchsorted(seg[near], np.arange(len(start)))
-        b = np.append(a[1:], len(near))
-        n = self._tri_n[tri[near[a]]] + 0.0  # a sum of one face (0.0 + -0.0 is 0.0)
-        for i in np.flatnonzero((b - a > 1) & ok):
-            n[i] = self._tri_n[tri[near[a[i]:b[i]]]].sum(axis=0)
-        n = -n[ok]
-        has = owner[start[ok]]
-        out_q[has] = q[first[ok]]
+        # owner is sorted: one run of candidate faces per point that has any
+        count = np.bincount(owner)
+        pts = count.nonzero()[0]
+        count = count[pts]
+        start = np.cumsum(count) - count
+        best = np.minimum.reduceat(d, start)
+        d = d.tolist()
+        has, first, near = [], [], []
+        for o, a, c, b in zip(pts.tolist(), start.tolist(), count.tolist(), best.tolist()):
+            if b <= R:
+                run, lim = d[a:a + c], b + 1e-9
+                has.append(o)
+                first.append(a + run.index(b))  # the first nearest face
+                near.append([a + k for k, v in enumerate(run) if v <= lim])  # the faces sharing that point
+        if not has:
+            return out_q, out_n, found
+        n = self._tri_n[tri[[f[0] for f in near]]] + 0.0  # a sum of one face (0.0 + -0.0 is 0.0)
+        for c, faces in enumerate(near):
+            if len(faces) > 1:
+                n[c] = self._tri_n[tri[faces]].sum(axis=0)
+        n = -n
+        out_q[has] = q[first]
         out_n[has] = n / np.sqrt(np.matmul(n[:, None, :], n[:, :, None]))[:, 0]  # as np.linalg.norm
         found[has] = True
         return out_q, out_n, found
