@@ -208,5 +208,5 @@ def test_closest_points_are_trimesh_bit_for_bit():
             tris[-1, 2] = 0.5 * (tris[-1, 0] + tris[-1, 1])  # zero area (a, b, c on a line)
             tris[-2, 1] = tris[-2, 2]  # b == c
         expected = trimesh.triangles.closest_point(tris, p)
-        got = _closest_on_triangles(_triangle_pack(tris), p)
+        got = _closest_on_triangles(_triangle_pack(tris), np.ascontiguousarray(p.T))
         assert got.tobytes() == expected.tobytes()

@@ -114,8 +114,8 @@ def _triangle_pack(tris: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.stack([a, b, c, b - a, c - a, c - b]).transpose(0, 2, 1))
 
 
-def _closest_on_triangles(pack: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Closest points (m, 3) of triangles ``pack`` (6, 3, m) to points p (m, 3), row by row.
+def _closest_on_triangles(pack: np.ndarray, pT: np.ndarray) -> np.ndarray:
+    """Closest points (m, 3) of triangles ``pack`` (6, 3, m) to points ``pT`` (3, m), one by one.
 
     Ericson's ClosestPtPointTriangle (Real-Time Collision Detection, §5.1.5): the Voronoi
     region of p (vertex a, b, c, edge ab, ac, bc or the face) decides the formula. This is
@@ -125,8 +125,8 @@ def _closest_on_triangles(pack: np.ndarray, p: np.ndarray) -> np.ndarray:
     is chosen, in a few dozen operations on rows of m numbers. Triangles with a == b are left
     to trimesh (its special case).
     """
-    m = len(p)
-    P = p.T[None] - pack[:3]  # p - a, p - b, p - c: (3, xyz, m)
+    m = pT.shape[1]
+    P = pT[None] - pack[:3]  # p - a, p - b, p - c: (3, xyz, m)
     prod = pack[3:5, None] * P[None]  # (ab, ac) x (p - a, p - b, p - c) per coordinate
     D = ((prod[:, :, 0] + prod[:, :, 1]) + prod[:, :, 2]).reshape(6, m)  # the dot products
     # D's rows: d1 d3 d5 (ab · (p - a), (p - b), (p - c)), d2 d4 d6 (the same with ac)
@@ -192,6 +192,9 @@ class ContactReader:
             # each triangle's box grown by PROJECTION_RADIUS
             self._tri_lo = self._tris.min(axis=1) - PROJECTION_RADIUS
             self._tri_hi = self._tris.max(axis=1) + PROJECTION_RADIUS
+            # coordinate-major (10, T) for the candidate test: face normal, offset, grown box
+            self._test = np.ascontiguousarray(np.vstack([self._tri_n.T, self._tri_off, self._tri_lo.T,
+                                                         self._tri_hi.T]))
             # cells of PROJECTION_RADIUS: a point's cell lists every triangle whose grown box meets it
             self._grid = _TriangleGrid(self._tri_lo, self._tri_hi, PROJECTION_RADIUS)
 
@@ -255,19 +258,24 @@ class ContactReader:
         """Inward unit normals (len(rows), 3) at the witness points p[rows] (module docstring):
         one plane test per touched piece."""
         out = np.empty((len(rows), 3))
-        groups: dict[int, list] = {}
-        for j, i in enumerate(rows.tolist()):
-            groups.setdefault(pieces[i], []).append(j)
+        touched = [pieces[i] for i in rows.tolist()]
+        if len(set(touched)) == 1:  # one piece (always for a convex object): no grouping
+            groups = {touched[0]: range(len(rows))}
+        else:
+            groups: dict[int, list] = {}
+            for j, piece in enumerate(touched):
+                groups.setdefault(piece, []).append(j)
         corners = []  # (row, the faces it lies on) at an edge or a vertex of its piece
         for piece, at in groups.items():
             normals, offsets = self._planes[piece]
-            s = p[rows[at]] @ normals.T - offsets  # (r, faces): signed distance to each face plane
+            sel = slice(None) if len(at) == len(rows) else at
+            s = p[rows[sel]] @ normals.T - offsets  # (r, faces): signed distance to each face plane
             active = s >= s.max(axis=1, keepdims=True) - _ON_FACE  # the faces the point lies on
             n_face = normals[active.argmax(axis=1)]  # the first of them
-            out[at] = -n_face  # the interior of a face (or of coplanar faces)
+            out[sel] = -n_face  # the interior of a face (or of coplanar faces)
             flat = ((n_face @ normals.T >= _COPLANAR) | ~active).all(axis=1)  # all within 1° of the first
             if not flat.all():
-                corners += [(at[a], normals[active[a]]) for a in np.flatnonzero(~flat).tolist()]
+                corners += [(at[a], normals[active[a]]) for a in (~flat).nonzero()[0].tolist()]
         if corners:
             n_w = []
             for j, _ in corners:
@@ -298,17 +306,18 @@ class ContactReader:
         out_q, out_n = np.full((n_pts, 3), np.nan), np.full((n_pts, 3), np.nan)
         found = np.zeros(n_pts, dtype=bool)
         tri, owner = self._grid.candidates(points)
-        p = points.take(owner, axis=0)
+        pT, test = points.T.take(owner, axis=1), self._test.take(tri, axis=1)
         # the candidates whose plane and grown box hold the point
-        keep = np.abs(np.einsum("ij,ij->i", self._tri_n.take(tri, axis=0), p) - self._tri_off.take(tri)) <= R
-        keep &= ((self._tri_lo.take(tri, axis=0) <= p) & (p <= self._tri_hi.take(tri, axis=0))).all(axis=1)
-        tri, owner, p = tri[keep], owner[keep], p[keep]
+        h = (test[0] * pT[0] + test[1] * pT[1]) + test[2] * pT[2] - test[3]
+        keep = (np.abs(h) <= R) & ((test[4:7] <= pT) & (pT <= test[7:10])).all(axis=0)
+        tri, owner, pT = tri[keep], owner[keep], pT[:, keep]
+        p = pT.T
         if not len(tri):
             return out_q, out_n, found
         if self._collapsed is not None and self._collapsed[tri].any():
-            q = trimesh.triangles.closest_point(self._tris[tri], p)
+            q = trimesh.triangles.closest_point(self._tris[tri], np.ascontiguousarray(p))
         else:
-            q = _closest_on_triangles(self._pack.take(tri, axis=2), p)
+            q = _closest_on_triangles(self._pack.take(tri, axis=2), pT)
         d = np.sqrt(((q - p) ** 2).sum(axis=1))
         # owner is sorted: one run of candidate faces per point that has any
         count = np.bincount(owner)
