@@ -94,13 +94,19 @@ def r_ball(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7) -> float:
     return r_ball_facets(wrenches, qhull_options=qhull_options, tol=tol)[0]
 
 
-def r_ball_facets(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7,
-                  validate: bool = True) -> tuple[float, np.ndarray | None]:
-    """:func:`r_ball` and the hull's unit facet normals, (6, F) (None without a hull).
+def r_ball_facets(wrenches, *, nearest: int | None = None, qhull_options: str = "QJ",
+                  tol: float = 1e-7, validate: bool = True) -> tuple[float, np.ndarray | None]:
+    """:func:`r_ball` and the unit normals of the hull's facets, (6, F), nearest first.
 
     The normals are good directions for :func:`r_ball_upper_bound` on a similar wrench set
-    (the next back-off step of a grasp): the support function along the nearest facet's
-    normal of one hull is usually close to the other's r_ball.
+    (the next back-off step of a grasp): the support function along the nearest facets'
+    normals of one hull is usually close to the other's r_ball.
+
+    Args:
+        nearest: only the normals of this many facets nearest to the origin (all if None).
+
+    Returns:
+        (r_ball, normals); normals is None when there is no hull (r_ball 0).
     """
     w = check_wrenches(wrenches) if validate else wrenches
     if w.shape[0] < 7:
@@ -111,8 +117,12 @@ def r_ball_facets(wrenches, *, qhull_options: str = "QJ", tol: float = 1e-7,
         return 0.0, None
     # equations: [unit normal, offset] with normal·x + offset <= 0 inside
     equations = hull.equations
-    depth = -float(equations[:, -1].max())
-    return (depth if depth > tol else 0.0), np.ascontiguousarray(equations[:, :6].T)
+    offsets = equations[:, -1]
+    depth = -float(offsets.max())
+    order = np.argsort(-offsets) if nearest is None or nearest >= len(offsets) else \
+        np.argpartition(-offsets, nearest)[:nearest]
+    order = order[np.argsort(-offsets[order], kind="stable")] if nearest is not None else order
+    return (depth if depth > tol else 0.0), np.ascontiguousarray(equations[order, :6].T)
 
 
 def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=None, max_steps: int = 30,
@@ -150,8 +160,10 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
     active = [i]
     slack[i] = math.inf
     q = w[i]
-    P = np.eye(6) - np.outer(q, q) / float(q @ q)  # projector onto the active rows' null space (phase 1)
+    P = np.eye(6) - q[:, None] * (q / float(q @ q))  # projector onto the active rows' null space (phase 1)
     B = None  # inv(w[active]) once y is a vertex (phase 2)
+    ratio = np.empty_like(slack)
+    yy = float(y @ y)
     for _ in range(max_steps):
         if len(active) < 6:  # phase 1: move within the active constraints, away from 0
             g = P @ y
@@ -163,29 +175,32 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
                     break
             rate = y @ B  # -y · (edge direction -B[:, e])
             e = int(rate.argmin())
-            if not rate[e] < -1e-12 * float(y @ y):
+            if not rate[e] < -1e-12 * yy:
                 break  # a local optimum: no edge leads away from the origin
             g = -B[:, e]
         gg = float(g @ g)
-        if not gg > 1e-24 * float(y @ y):
+        if not gg > 1e-24 * yy:
             break
         wg = w @ g
-        ratio = np.divide(slack, wg, out=np.full(slack.shape, math.inf), where=wg > 1e-12 * math.sqrt(gg))
+        ratio.fill(math.inf)
+        np.divide(slack, wg, out=ratio, where=wg > 1e-12 * math.sqrt(gg))
         i = int(ratio.argmin())
         t = float(ratio[i])
         if t == math.inf:  # y can grow without bound: 0 is on the hull's boundary or outside
             return max(0.0, float(wg.max()) / math.sqrt(gg))
         y = y + t * g
+        yy = float(y @ y)
         slack -= t * wg
         np.maximum(slack, 0.0, out=slack)  # rounding must not make a constraint look violated
         slack[i] = math.inf
         if len(active) < 6:
             active.append(i)
-            q = P @ w[i]
+            wi = w[i]
+            q = P @ wi
             qq = float(q @ q)
-            if not qq > 1e-24 * float(w[i] @ w[i]):
+            if not qq > 1e-24 * float(wi @ wi):
                 break  # dependent rows: stop climbing
-            P -= np.outer(q, q / qq)
+            P -= q[:, None] * (q / qq)
         else:  # row e leaves (its slack is now t), row i enters: rank-one update of inv(w[active])
             slack[active[e]] = t
             v = w[i] - w[active[e]]
@@ -193,11 +208,11 @@ def r_ball_upper_bound(wrenches, *, threshold: float = -math.inf, directions=Non
             denom = 1.0 + float(v @ Be)
             if abs(denom) < 1e-12:
                 break
-            B = B - np.outer(Be, v @ B) / denom
+            B = B - Be[:, None] * ((v @ B) / denom)
             active[e] = i
-        if threshold > 0.0 and float(y @ y) * threshold * threshold >= 1.0:  # 1/|y| ~ h(y/|y|) <= threshold
+        if threshold > 0.0 and yy * threshold * threshold >= 1.0:  # 1/|y| ~ h(y/|y|) <= threshold
             break
-    return min(best, float((w @ y).max()) / math.sqrt(float(y @ y)))
+    return min(best, float((w @ y).max()) / math.sqrt(yy))
 
 
 def r_ball_if_above(wrenches, threshold: float, *, qhull_options: str = "QJ", tol: float = 1e-7,

@@ -296,7 +296,8 @@ class PostureRBall:
             if self._upper[top] <= _TOL:
                 value = 0.0
             else:
-                value, normals = r_ball_facets(self._wrenches[top], tol=_TOL, validate=False)
+                value, normals = r_ball_facets(self._wrenches[top], nearest=_WARM_FACETS, tol=_TOL,
+                                               validate=False)
                 _remember(normals)
             self._exact[top] = self._upper[top] = value
             _cache(self.grasps[top], value)
@@ -315,6 +316,8 @@ class PostureRBall:
 
 #: The climbs :meth:`PostureRBall._climb` tries per grasp, and the extra fixed starts of the last.
 _LEVELS, _EXTRA_STARTS = 2, 3
+#: How many of the last hull's nearest facets the bounds start from.
+_WARM_FACETS = 64
 #: The fixed directions and the facet normals of the last hull qhull built for the r_ball
 #: objective, (6, 64 + F): where the bounds start. Only their speed depends on it, never a value.
 _WARM: list = [None]

@@ -176,4 +176,8 @@ def test_r_ball_facets_gives_r_ball_and_the_hull_s_unit_normals():
         if value > 0:  # the nearest facet's normal gives r_ball as its support (the climb's start)
             assert support.min() == pytest.approx(value, rel=1e-6)
             assert r_ball_upper_bound(w, directions=normals, max_steps=0) == pytest.approx(value, rel=1e-6)
+        near, first = r_ball_facets(w, nearest=5)
+        assert near == value and first.shape == (6, min(5, normals.shape[1]))
+        np.testing.assert_allclose((w @ first).max(axis=0), np.sort((w @ normals).max(axis=0))[:first.shape[1]],
+                                   rtol=1e-7, atol=1e-9)  # the nearest facets (qhull joggles by ~1e-10)
     assert r_ball_facets(np.eye(6)) == (0.0, None)  # too few points: no hull
