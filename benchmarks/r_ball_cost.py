@@ -1,24 +1,26 @@
-"""What the r_ball objective costs in the search: exact r_ball for every FC grasp versus bound-pruned.
+"""What the r_ball objective costs in the search: the lazy posture costs against the strategies before.
 
-Records the FC grasps of real searches (``plan`` with the r_ball objective at the paper's
-defaults: 70 SA iterations, one process), then replays, in search order, on the recorded
-wrench sets:
+Runs real searches (``plan`` with the r_ball objective at the paper's defaults: 70 SA
+iterations, one process) and a Q_LP plan of the same seed, records every FC grasp's wrench
+set with its SA evaluation, and gives:
 
-* **exact**: qhull for every FC grasp (what the search does at ea184b7);
-* **per run**: ``r_ball_if_above(w, best of this Algorithm 2 run so far)``: exact-preserving,
-  every SA evaluation still gets its exact cost (the best r_ball of its back-off loop);
-* **Metropolis threshold** (an estimate): ``r_ball_if_above(w, max(run best, r_cur + K T ln u))``
-  with u drawn by the annealer before the evaluation: exact for the Metropolis chain (see
-  :func:`replay`);
+* **lazy** (this tree, measured inside the search): each posture's cost is a
+  :class:`drake_grasp.quality.PostureRBall`; qhull runs only where a decision needs the
+  exact value (a possible new best, a possibly downhill Metropolis move, an uphill one the
+  draw does not reject). The time is that of its wrenches, bounds and qhull, wherever the
+  search or the annealer asks; the qhull calls are counted;
+
+and, replayed in search order on the recorded wrench sets (the strategies before it):
+
+* **exact**: qhull for every FC grasp (the search at ea184b7);
+* **per run**: ``r_ball_if_above(w, best of this Algorithm 2 run so far)`` (the search at
+  8c1e657: every SA evaluation gets its exact cost);
 * **running best**: ``r_ball_if_above(w, best r_ball of the search so far)``: the grasps that
-  cannot beat the best are never measured exactly (the search must then give the annealer
-  another value for them, see ``benchmarks/results/r_ball_cost.md``).
+  cannot beat the best are never measured exactly (a search doing this would need another
+  value for the annealer; a lower bound for the others).
 
-The recording wraps ``drake_grasp.metrics.r_ball`` before the simulation imports it (so every
-call the search makes is seen and timed) and counts evaluations with ``plan``'s ``on_step``.
-"Search without r_ball" is the recorded search's wall time minus the time spent in those
-r_ball calls; the ratio of a strategy is (search without r_ball + the strategy's replay time)
-/ (search without r_ball). A plan with the Q_LP objective and the same seed is timed too.
+"Search w/o r_ball" is the search's time minus the lazy work; the ratio of a strategy is
+(search w/o r_ball + its time) / (search w/o r_ball). Every strategy finds the same best r_ball.
 
     python benchmarks/r_ball_cost.py [--scenes cube mug plane] [--seed 0] [--iterations 70]
 
@@ -36,59 +38,66 @@ from pathlib import Path
 import numpy as np
 
 import drake_grasp.metrics as metrics
+import drake_grasp.quality as quality
 
 RESULTS = Path(__file__).resolve().parent / "results" / "r_ball_cost.md"
 
 
 class Recorder:
-    """Wraps metrics.r_ball: keeps every wrench set with its SA evaluation index, and the time spent."""
+    """Times the lazy r_ball work (PostureRBall's methods, outermost calls only), counts qhull,
+    and keeps every FC grasp's wrench set with its SA evaluation index."""
 
     def __init__(self):
-        self.original = metrics.r_ball
-        self.wrenches, self.evaluation, self.seconds, self.current = [], [], 0.0, 0
+        self.wrenches, self.evaluation, self.seconds, self.qhull, self.current = [], [], 0.0, 0, 0
+        self._depth = 0
+        wrenches, facets = quality._wrenches, metrics.r_ball_facets
 
-    def __call__(self, wrenches, **kwargs):
-        start = time.perf_counter()
-        value = self.original(wrenches, **kwargs)
-        self.seconds += time.perf_counter() - start
-        self.wrenches.append(np.array(wrenches, dtype=float))
-        self.evaluation.append(self.current)
-        return value
+        def recorded(grasp, setting):
+            w = wrenches(grasp, setting)
+            self.wrenches.append(w)
+            self.evaluation.append(self.current)
+            return w
+
+        def counted(w, **kwargs):
+            self.qhull += 1
+            return facets(w, **kwargs)
+
+        quality._wrenches, metrics.r_ball_facets = recorded, counted
+        for name in ("__init__", "at_least", "resolve"):
+            setattr(quality.PostureRBall, name, self._timed(getattr(quality.PostureRBall, name)))
+
+    def _timed(self, f):
+        def g(*args, **kwargs):
+            if self._depth:
+                return f(*args, **kwargs)
+            self._depth += 1
+            start = time.perf_counter()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+                self._depth -= 1
+        return g
 
     def on_step(self, iteration, grasp, best):
         self.current += 1
 
     def reset(self):
-        self.wrenches, self.evaluation, self.seconds, self.current = [], [], 0.0, 0
+        self.wrenches, self.evaluation, self.seconds, self.qhull, self.current = [], [], 0.0, 0, 0
 
 
-def replay(wrenches, evaluation, strategy: str, seed: int = 0):
-    """(seconds, qhull calls, best r_ball) of one strategy over the recorded sets, in order.
-
-    ``"metropolis"`` estimates the exact lazy-Metropolis scheme: before each evaluation the
-    annealer would draw u and pass the acceptance threshold r_cur + K T ln u (Table 2's K = 1,
-    T from T_INITIAL = 0.1 and MU_T = 1.01 per 5 evaluations); r_ball is needed exactly only
-    above max(that, the run's best so far). The recorded evaluations were proposed by the
-    exact chain, so this is an estimate of the qhull calls, not a replay of that chain.
-    """
-    rng = np.random.default_rng(seed)
-    best_search, best_run, run, calls, current, accept_at = 0.0, 0.0, None, 0, None, 0.0
+def replay(wrenches, evaluation, strategy: str):
+    """(seconds, qhull calls, best r_ball) of one strategy over the recorded sets, in order."""
+    best_search, best_run, run, calls = 0.0, 0.0, None, 0
     start = time.perf_counter()
     for w, e in zip(wrenches, evaluation):
         if e != run:
-            if strategy == "metropolis" and run is not None and (current is None or best_run >= accept_at):
-                current = best_run  # accepted (infinite -> finite always is)
             run, best_run = e, 0.0
-            if strategy == "metropolis" and current is not None:
-                level = 0 if e == 0 else (e - 1) // 5 + 1
-                temperature = 0.1 / 1.01 ** max(level - 1, 0)
-                accept_at = current + temperature * float(np.log(rng.uniform()))
         if strategy == "exact":
             value = metrics.r_ball(w)
             calls += 1
         else:
-            threshold = {"per run": best_run, "running best": best_search,
-                         "metropolis": max(best_run, accept_at) if current is not None else best_run}[strategy]
+            threshold = {"per run": best_run, "running best": best_search}[strategy]
             value = metrics.r_ball_if_above(w, threshold, validate=False)
             calls += value is not None
             value = 0.0 if value is None else value
@@ -102,82 +111,79 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--iterations", type=int, default=70)
     args = parser.parse_args()
-    recorder = Recorder()
-    metrics.r_ball = recorder  # before drake_grasp.simulate (and whatever else) imports it
     from drake_grasp.objects import SCENES
     from drake_grasp.plan import PlanConfig, plan
-    import drake_grasp.simulate  # noqa: F401  (binds the recorder if it imports r_ball by name)
-
-    metrics.r_ball = recorder.original
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else ["?"] * 3
-    strategies = ("per run", "metropolis", "running best")
-    rows, ratios = [], {strategy: [] for strategy in strategies}
+    load = " ".join(Path("/proc/loadavg").read_text().split()[:3]) if Path("/proc/loadavg").exists() else "?"
+    strategies = ("exact", "per run", "running best")
+    recorder = Recorder()
+    rows, ratios = [], {strategy: [] for strategy in ("lazy",) + strategies}
     for scene in args.scenes:
         obj, environment = SCENES[scene]
         config = dict(object=obj, environment=tuple(environment), seed=args.seed, iterations=args.iterations)
         q_lp = plan(PlanConfig(**config, objective="q_lp"), progress=False).time_s
         recorder.reset()
-        metrics.r_ball = recorder
         result = plan(PlanConfig(**config, objective="r_ball"), progress=False, on_step=recorder.on_step)
-        metrics.r_ball = recorder.original  # the replays call the real one
         base = result.time_s - recorder.seconds
-        sets, evaluation = recorder.wrenches, recorder.evaluation
-        exact_s, _, exact_best = replay(sets, evaluation, "exact")
+        sets, evaluation = list(recorder.wrenches), list(recorder.evaluation)
+        row = {"scene": scene, "q_lp_s": q_lp, "search_s": result.time_s, "base_s": base, "fc": len(sets),
+               "evaluations": result.evaluations, "best": result.r_ball,
+               "lazy": (recorder.seconds, recorder.qhull)}
+        ratios["lazy"].append(result.time_s / base)
         values = [metrics.r_ball(w) for w in sets]
         bounds = [metrics.r_ball_upper_bound(w) for w in sets]
-        tight = np.mean([abs(b - v) <= 1e-7 * max(v, 1e-12) for b, v in zip(bounds, values) if v > 0])
-        row = {"scene": scene, "q_lp_s": q_lp, "search_s": result.time_s, "rball_s": recorder.seconds, "base_s": base,
-               "fc": len(sets), "evaluations": result.evaluations, "tight": tight, "exact_s": exact_s,
-               "best": result.r_ball}
+        row["tight"] = np.mean([abs(b - v) <= 1e-7 * max(v, 1e-12) for b, v in zip(bounds, values) if v > 0])
         for strategy in strategies:
-            seconds, calls, best = replay(sets, evaluation, strategy, args.seed)
-            assert best == exact_best, (scene, strategy, best, exact_best)  # the same best r_ball, exactly
+            seconds, calls, best = replay(sets, evaluation, strategy)
+            assert best == result.r_ball, (scene, strategy, best, result.r_ball)  # the same best r_ball, exactly
             row[strategy] = (seconds, calls)
             ratios[strategy].append((base + seconds) / base)
         rows.append(row)
-        print(row, flush=True)
+        print({k: v for k, v in row.items()}, flush=True)
+    load_after = " ".join(Path("/proc/loadavg").read_text().split()[:3]) if Path("/proc/loadavg").exists() else "?"
     lines = [
-        "# The r_ball objective's cost in the search: exact for every FC grasp vs bound-pruned",
+        "# The r_ball objective's cost in the search: lazy posture costs vs the strategies before",
         "",
         f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
-        f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')}, load average {' '.join(load)} (2 shared cores).",
+        f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')}, load average before {load}, after "
+        f"{load_after} (2 shared cores).",
         f"`plan` at the paper's defaults ({args.iterations} SA iterations, μ and m from SimulationConfig), seed "
         f"{args.seed}, one process; `python benchmarks/r_ball_cost.py`.",
         "",
-        "Recorded: the r_ball search's FC grasps (every one gets r_ball at ea184b7); \"r_ball in search\" is",
-        "the time those qhull calls took inside the search, \"search w/o r_ball\" the search time minus it.",
-        "Replayed on the recorded wrench sets in search order: exact (qhull for all), per run",
-        "(`r_ball_if_above(w, best of this back-off loop so far)`, exact-preserving) and running best",
-        "(`r_ball_if_above(w, best of the search so far)`). Every strategy finds the same best r_ball.",
-        "Ratio = (search w/o r_ball + replay) / (search w/o r_ball); the exact ratio is the recorded search's own.",
+        "\"lazy\" is this tree's search, timed inside it (wrenches, bounds, qhull of PostureRBall, wherever",
+        "the search or the annealer asks); \"search w/o r_ball\" is the search time minus that. The others are",
+        "replayed on the recorded wrench sets of every FC grasp, in search order: exact (qhull for all, as at",
+        "ea184b7), per run (`r_ball_if_above(w, best of this back-off loop so far)`, as at 8c1e657) and running",
+        "best (`r_ball_if_above(w, best of the search so far)`, not a strategy a search can use alone: it leaves",
+        "the annealer without an exact cost). Every one finds the same best r_ball, to the bit.",
+        "Ratio = (search w/o r_ball + the strategy's time) / (search w/o r_ball).",
         "",
-        "| scene | Q_LP plan [s] | r_ball plan [s] | r_ball in search [s] | search w/o r_ball [s] | FC grasps | "
-        "bound = r_ball | exact: replay [s], ratio | per run: qhull calls, replay [s], ratio | "
-        "Metropolis threshold (estimate): qhull calls, replay [s], ratio | running best: qhull calls, replay [s], ratio |",
+        "| scene | Q_LP plan [s] | r_ball plan [s] | search w/o r_ball [s] | FC grasps | evaluations | "
+        "climb bound = r_ball | lazy: qhull calls, time [s], ratio | exact: qhull calls, time [s], ratio | "
+        "per run: qhull calls, time [s], ratio | running best: qhull calls, time [s], ratio |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        cells = [r["scene"], f"{r['q_lp_s']:.1f}", f"{r['search_s']:.1f}", f"{r['rball_s']:.2f}", f"{r['base_s']:.1f}",
-                 str(r["fc"]), f"{100 * r['tight']:.0f} %",
-                 f"{r['exact_s']:.2f}, {r['search_s'] / r['base_s']:.2f}×"]
-        for strategy in strategies:
+        cells = [r["scene"], f"{r['q_lp_s']:.1f}", f"{r['search_s']:.1f}", f"{r['base_s']:.1f}",
+                 str(r["fc"]), str(r["evaluations"]), f"{100 * r['tight']:.0f} %"]
+        for strategy in ("lazy",) + strategies:
             seconds, calls = r[strategy]
             cells.append(f"{calls} ({100 * (1 - calls / r['fc']):.0f} % avoided), {seconds:.2f}, "
-                         f"{(r['base_s'] + seconds) / r['base_s']:.2f}×")
+                         f"{(r['base_s'] + seconds) / r['base_s']:.3f}×")
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Median ratio: " + ", ".join(f"{s} {np.median(ratios[s]):.2f}×" for s in strategies) + ".",
+    lines += ["", "Median ratio: " + ", ".join(f"{s} {np.median(ratios[s]):.3f}×" for s in ratios) + ".",
               "",
               "Reading it:",
               "",
-              "- \"bound = r_ball\": the share of FC grasps whose `r_ball_upper_bound` equals qhull's r_ball (1e-7).",
-              "- Per run is exact-preserving (the annealer sees the same costs, the same grasps come out seed",
-              "  for seed); it still runs qhull about once per SA evaluation that has an FC grasp.",
-              "- The Metropolis threshold needs the annealer to draw its uniform number before the evaluation and",
-              "  pass r_cur + K·T·ln u down (same chain, another random stream); the figures are an estimate on",
-              "  the recorded evaluations (`replay`).",
-              "- Running best prunes the most but leaves the annealer without an exact cost for runs it rules out.",
+              "- \"climb bound = r_ball\": the share of FC grasps (r_ball > 0) whose `r_ball_upper_bound`, from the",
+              "  fixed directions alone, equals qhull's r_ball (1e-7); the search starts its bounds from the last",
+              "  hull's nearest facets too, and climbs only as far as a decision needs.",
+              "- Lazy and per run walk alike, seed for seed (the same draws, costs where decided, best grasp);",
+              "  lazy's qhull calls are about the accepted Metropolis moves and new bests, the moves whose exact",
+              "  value becomes the current or the best one.",
+              "- The replays run outside the search (warm caches, no simulation between calls), so they are a",
+              "  little cheaper per call than inside it.",
               "- The Q_LP plan and \"search w/o r_ball\" differ because the two objectives walk to different",
               "  postures (a different number of closings and tested grasps), not because of r_ball."]
     text = "\n".join(lines) + "\n"

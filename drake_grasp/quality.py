@@ -197,6 +197,7 @@ class PostureRBall:
             self._upper.append(r_ball_upper_bound(w, max_steps=0, validate=False) + slack)
             self._exact.append(None)
         self._level = [0] * len(self.grasps)  # the next climb to try (_climb)
+        self._climbers = [None] * len(self.grasps)  # grasp k's resumable first climb
         self._resolved = None  # (grasp, cost) once resolved
 
     def _at_most(self, k: int, t: float) -> bool:
@@ -216,31 +217,41 @@ class PostureRBall:
         The climbs, in order, each tried only if the ones before ended above t: from the best
         of the fixed directions and the facet normals of the last hull qhull built for this
         objective (the last grasp resolved: usually a neighbouring back-off step or posture,
-        whose nearest facets are close to this one's), then from the next
-        :data:`_EXTRA_STARTS` best fixed directions, one climb each. A climb that ended above
-        t went to its end (a lower t climbs to the same bound), so it is not tried again.
+        whose nearest facets are close to this one's), resumed where an earlier, higher t
+        stopped it; then from the next :data:`_EXTRA_STARTS` best fixed directions, one
+        climb each.
         """
         from drake_grasp.metrics import _DIRECTIONS, r_ball_upper_bound
 
         w, slack = self._wrenches[k], self._slack[k]
         while self._level[k] < _LEVELS and self._upper[k] > t:
+            before = self._upper[k]
             if self._level[k] == 0:
-                bound = r_ball_upper_bound(w, threshold=t + slack, directions=_starts(), validate=False)
+                climb = self._climber(k)
+                bound = climb.run(t - slack)  # the exact hull's bound, below t by the joggle's slack
+                ended = climb.done
             else:
                 support = (w @ _DIRECTIONS).max(axis=0)
-                bound = min(r_ball_upper_bound(w, threshold=t + slack, directions=_DIRECTIONS[:, [j]],
+                bound = min(r_ball_upper_bound(w, threshold=t - slack, directions=_DIRECTIONS[:, [j]],
                                                validate=False)
                             for j in np.argsort(support)[1:1 + _EXTRA_STARTS])
+                ended = True
             self._upper[k] = min(self._upper[k], bound + slack)
             if self._upper[k] <= t:
                 break
-            self._level[k] += 1  # this climb went to its end
+            if ended or not self._upper[k] < before:  # at its end, or stalled: the next climb
+                self._level[k] += 1
+
+    def _climber(self, k: int):
+        from drake_grasp.metrics import RBallBound
+
+        if self._climbers[k] is None:
+            self._climbers[k] = RBallBound(self._wrenches[k], _starts(), validate=False)
+        return self._climbers[k]
 
     def _climb_once(self, k: int) -> None:
         """The first climb of grasp k, to its end."""
-        from drake_grasp.metrics import r_ball_upper_bound
-
-        bound = r_ball_upper_bound(self._wrenches[k], directions=_starts(), validate=False)
+        bound = self._climber(k).run()
         self._upper[k] = min(self._upper[k], bound + self._slack[k])
         self._level[k] = 1
 

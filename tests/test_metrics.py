@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from conftest import LIU_NORMALS, LIU_POINTS
 from drake_grasp.contacts import contact_frames, primitive_wrenches
 from drake_grasp.errors import InputError
-from drake_grasp.metrics import JOGGLE_SLACK, r_ball, r_ball_facets, r_ball_if_above, r_ball_upper_bound
+from drake_grasp.metrics import JOGGLE_SLACK, RBallBound, r_ball, r_ball_facets, r_ball_if_above, r_ball_upper_bound
 
 
 
@@ -181,3 +181,21 @@ def test_r_ball_facets_gives_r_ball_and_the_hull_s_unit_normals():
         np.testing.assert_allclose((w @ first).max(axis=0), np.sort((w @ normals).max(axis=0))[:first.shape[1]],
                                    rtol=1e-7, atol=1e-9)  # the nearest facets (qhull joggles by ~1e-10)
     assert r_ball_facets(np.eye(6)) == (0.0, None)  # too few points: no hull
+
+
+def test_a_resumed_climb_is_the_climb_with_the_last_threshold():
+    # RBallBound.run(t1) then run(t2 < t1) steps along the same path as one climb to t2
+    rng = np.random.default_rng(26)
+    resumed = 0
+    for _ in range(200):
+        w = random_wrenches(rng)
+        full = r_ball_upper_bound(w)
+        climb = RBallBound(w)
+        t1, t2 = sorted(rng.uniform(0.0, 0.3, size=2))[::-1]
+        first = climb.run(t1)
+        assert first == r_ball_upper_bound(w, threshold=t1) and first >= full
+        second = climb.run(t2)
+        assert second == r_ball_upper_bound(w, threshold=t2) <= first
+        resumed += second < first
+        assert climb.run() == full and climb.done
+    assert resumed > 30
