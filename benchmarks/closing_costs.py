@@ -39,7 +39,8 @@ SCENES = ("cube", "mug", "plane", "glass with obstacles")
 
 
 def record(scene: str, iterations: int, closings: int):
-    """(planner, [(X_OH, preshape)]) of the first closings of a seed-0 plan."""
+    """(planner, [(X_OH, preshape)] of the first closings of a seed-0 plan, its closings per
+    evaluated starting posture)."""
     import drake_grasp.grasping.close as close_module
     from drake_grasp.objects import SCENES as SHIPPED
     from drake_grasp.plan import PlanConfig, Planner
@@ -55,11 +56,18 @@ def record(scene: str, iterations: int, closings: int):
         return original(self, X_OH, preshape, hand_pairs=hand_pairs)
 
     close_module.Closer.close = spy
+    count = [0]
+
+    def counting(self, X_OH, preshape, hand_pairs=None):
+        count[0] += 1
+        return spy(self, X_OH, preshape, hand_pairs=hand_pairs)
+
+    close_module.Closer.close = counting
     try:
-        planner.plan(progress=False)
+        result = planner.plan(progress=False)
     finally:
         close_module.Closer.close = original
-    return planner, got
+    return planner, got, count[0] / result.evaluations
 
 
 def timed(sim, got, passes: int = 3) -> float:
@@ -161,8 +169,9 @@ def counted(sim, got, passes: int = 3) -> dict:
     return {k: v / len(got) for k, v in n.items()}
 
 
-def call_costs(sim, got, repeats: int = 4000) -> dict:
-    """[s] per call: a pair query, a plant write + the first query after it, a pose read."""
+def call_costs(sim, got, repeats: int = 2000) -> dict:
+    """[s] per call in tight loops: the cheapest pair query of a fingertip geometry (over the
+    pieces), a plant write + the first query after it, a pose read."""
     X, p = got[len(got) // 2]
     sim.close(X, p)
     engine = sim.engine
@@ -178,7 +187,8 @@ def call_costs(sim, got, repeats: int = 4000) -> dict:
             fn()
         return (time.process_time() - t) / repeats
 
-    out = {"query": min(per_call(lambda: pair(g, piece)) for _ in range(3)),
+    # the cheapest query of this geometry: over every piece, the best of 3 loops
+    out = {"query": min(per_call(lambda: pair(g, f)) for f in engine.fixed_ids for _ in range(3)),
            "pose read": min(per_call(lambda: query.GetPoseInWorld(g)) for _ in range(3))}
     flip = [0]
 
@@ -206,13 +216,16 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()
     rows = []
     for scene in args.scenes:
-        planner, got = record(scene, args.iterations, args.closings)
+        planner, got, per_posture = record(scene, args.iterations, args.closings)
         sim = planner.simulator
         t = timed(sim, got)
         c = counted(sim, got)
         cost = call_costs(sim, got)
         drake = c.get("query s", 0.0) + c.get("update s", 0.0) + c.get("pose s", 0.0) + c.get("write s", 0.0)
-        rows.append((scene, len(got), t, c, cost, drake))
+        # the least the Drake calls can cost: every call at its tight-loop cost
+        least = (c.get("plant writes", 0.0) * cost["write + pose update + query"]
+                 + c.get("queries", 0.0) * cost["query"] + c.get("pose reads", 0.0) * cost["pose read"])
+        rows.append((scene, len(got), t, c, cost, drake, least, per_posture))
         print(f"{scene}: {1e6 * t:.0f} µs per closing, in Drake calls {1e6 * drake:.0f} µs "
               f"({100 * drake / t:.0f} %); per closing {c.get('plant writes', 0):.1f} iterations, "
               f"{c.get('chain steps', 0):.1f} chain steps, {c.get('updates', 0):.1f} pose updates + query "
@@ -243,7 +256,7 @@ def main(argv=None) -> int:
         "in writes [µs] | Drake share | Python etc. [µs] | query alone [µs] | write + update + query [µs] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for scene, n, t, c, cost, drake in rows:
+    for scene, n, t, c, cost, drake, least, per_posture in rows:
         nq, nu = max(c.get("queries", 0.0), 1e-9), max(c.get("updates", 0.0), 1e-9)
         lines.append(
             f"| {scene} | {n} | {1e6 * t:.0f} | {c.get('plant writes', 0):.1f} | {c.get('chain steps', 0):.1f} | "
@@ -251,6 +264,17 @@ def main(argv=None) -> int:
             f"{1e6 * c.get('update s', 0):.0f} | {1e6 * c.get('query s', 0):.0f} | {1e6 * c.get('pose s', 0):.0f} | "
             f"{1e6 * c.get('write s', 0):.0f} | {100 * drake / t:.0f} % | {1e6 * (t - drake):.0f} | "
             f"{1e6 * cost['query']:.2f} | {1e6 * cost['write + pose update + query']:.2f} |")
+    evaluations = 1 + 70 * 5  # the paper's search: 70 iterations of 5 moves
+    lines += ["", "What the Drake calls alone cost a 70-iteration plan (351 starting postures × the "
+              "closings per posture of the recorded search × the Drake time per closing): "
+              "\"measured\" with the calls' in-situ times above, \"least\" with every call at its "
+              "tight-loop cost (query alone, write + update + query, pose read), a bound no Python "
+              "rewrite around the same calls can beat.", "",
+              "| scene | closings per posture | Drake calls per plan, measured [s] | least [s] | "
+              "whole closings per plan [s] |", "|---|---|---|---|---|"]
+    for scene, n, t, c, cost, drake, least, per_posture in rows:
+        k = evaluations * per_posture
+        lines.append(f"| {scene} | {per_posture:.1f} | {k * drake:.1f} | {k * least:.1f} | {k * t:.1f} |")
     RESULTS.write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS.relative_to(ROOT)}")
     return 0
