@@ -19,7 +19,7 @@ normals, distances, links; Q_LP, FC, joints, open joints).
 With ``--plans`` a git worktree of ``--commit`` is made under ``$TMPDIR`` (or reused) and each
 side runs a whole plan per scene (the paper's defaults: 70 iterations, Q_LP, seed 0) in its
 own subprocess; the table compares tested grasps, Q_LP, the best grasp (a digest of its pose,
-joints and contacts) and the search time (``--plan-commit``: another commit for this part, e.g.
+joints and contacts), the search time and the CPU time inside read and evaluate during the plan (``--plan-commit``: another commit for this part, e.g.
 main before a merge, when other parts of the plan changed since ``--commit``). Writes
 ``benchmarks/results/contact_reading.md``.
 """
@@ -43,17 +43,36 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("cube", "mug", "plane")
 
 PLAN_WORKER = r"""
-import hashlib, json, sys
+import hashlib, json, sys, time
 import numpy as np
+from drake_grasp.grasping.algorithm2 import GraspSimulator
+from drake_grasp.grasping.contacts import ContactReader
 from drake_grasp.objects import SCENES
 from drake_grasp.plan import PlanConfig, plan
+cpu = {"read": 0.0, "reads": 0, "evaluate": 0.0, "fc": 0.0, "grasps": 0}
+def timed(f, key, count=None):
+    def wrapper(*args):
+        start = time.process_time()
+        out = f(*args)
+        cpu[key] += time.process_time() - start
+        if count:
+            cpu[count] += 1
+        return out
+    return wrapper
+ContactReader.read = timed(ContactReader.read, "read", "reads")
+GraspSimulator._evaluate = timed(GraspSimulator._evaluate, "evaluate", "grasps")
+GraspSimulator._force_closure = timed(GraspSimulator._force_closure, "fc")
 obj, envs = SCENES[sys.argv[1]]
+start = time.process_time()
 r = plan(PlanConfig(object=obj, environment=tuple(envs), mu=1.0, iterations=70, seed=0, objective="q_lp"),
          progress=False)
+total = time.process_time() - start
 h = hashlib.sha256(np.asarray(r.best.X_OH, dtype=float).tobytes() + json.dumps(r.best.joints).encode())
 for c in r.best.contacts:
     h.update(c.link.encode() + np.asarray(c.p_OC, dtype=float).tobytes() + np.asarray(c.n_OC, dtype=float).tobytes())
-print(json.dumps({"time": r.time_s, "tested": r.tested_grasps, "q_lp": repr(r.q_lp), "best": h.hexdigest()[:16]}))
+print(json.dumps({"time": r.time_s, "tested": r.tested_grasps, "q_lp": repr(r.q_lp), "best": h.hexdigest()[:16],
+                  "cpu": total, "read": cpu["read"], "read_us": 1e6 * cpu["read"] / cpu["reads"],
+                  "evaluate": cpu["evaluate"] - cpu["fc"]}))
 """
 
 
@@ -189,6 +208,7 @@ def main(argv=None) -> int:
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
     p.add_argument("--plans", action="store_true", help="also compare whole seed-0 plans (70 iterations)")
     p.add_argument("--plan-commit", help="the old side of --plans (default: --commit)")
+    p.add_argument("--plan-rounds", type=int, default=1, help="plans per side and scene, alternating")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "contact_reading.md"))
     args = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
@@ -212,20 +232,30 @@ def main(argv=None) -> int:
     if args.plans:
         old_tree = worktree(args.plan_commit or args.commit)
         plan_rows = ["| scene | tested old / new | Q_LP old | Q_LP new | best grasp old / new | search old [s] "
-                     "| search new [s] |", "|---|---|---|---|---|---|---|"]
+                     "| search new [s] | plan CPU old / new [s] | read in the plan old / new [s] (µs/closing) "
+                     "| evaluate w/o FC old / new [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
         for k, scene in enumerate(args.scenes):
-            order = [("old", old_tree), ("new", ROOT)]
-            runs = {key: run_plan(tree, scene) for key, tree in (order if k % 2 == 0 else order[::-1])}
-            o, n = runs["old"], runs["new"]
+            runs = {"old": [], "new": []}
+            for j in range(args.plan_rounds):
+                order = [("old", old_tree), ("new", ROOT)]
+                for key, tree in (order if (k + j) % 2 == 0 else order[::-1]):
+                    runs[key].append(run_plan(tree, scene))
+            for key, rs in runs.items():  # the same plan every round; the least of each time
+                assert len({(r["tested"], r["q_lp"], r["best"]) for r in rs}) == 1, f"{scene} {key}: plans differ"
+            o, n = ({f: (min(r[f] for r in rs) if isinstance(rs[0][f], float) else rs[0][f]) for f in rs[0]}
+                    for rs in (runs["old"], runs["new"]))
             row = (f"| {scene} | {o['tested']} / {n['tested']} | {o['q_lp']} | {n['q_lp']} | {o['best']} / "
-                   f"{n['best']} | {o['time']:.1f} | {n['time']:.1f} |")
+                   f"{n['best']} | {o['time']:.1f} | {n['time']:.1f} | {o['cpu']:.1f} / {n['cpu']:.1f} | "
+                   f"{o['read']:.2f} / {n['read']:.2f} ({o['read_us']:.0f} / {n['read_us']:.0f}) | "
+                   f"{o['evaluate']:.3f} / {n['evaluate']:.3f} |")
             plan_rows.append(row)
             print(row, flush=True)
     load_end = os.getloadavg()
     text = [f"# Contact reading and grasp building: this tree ({head}) against {args.commit}, side by side", "",
             f"`python benchmarks/contact_reading.py --commit {args.commit} --postures {args.postures} "
             f"--rounds {args.rounds} --seed {args.seed}{' --plans' if args.plans else ''}"
-            f"{' --plan-commit ' + args.plan_commit if args.plan_commit else ''}` on "
+            f"{' --plan-commit ' + args.plan_commit if args.plan_commit else ''}"
+            f"{' --plan-rounds ' + str(args.plan_rounds) if args.plans else ''}` on "
             f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy "
             f"{np.__version__}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {time.time() - start:.0f} s; "
             f"load average {load_start[0]:.1f} at the start, {load_end[0]:.1f} at the end (shared machine).", "",
@@ -236,9 +266,12 @@ def main(argv=None) -> int:
             "pose, joints, open joints, stops) of the two sides are equal bit for bit.", "", *rows, ""]
     if plan_rows:
         text += [f"Whole plans against {args.plan_commit or args.commit} (Barrett, μ = 1, 70 iterations, Q_LP, "
-                 "seed 0), each in its own subprocess, the "
-                 "sides in alternating order; search times are single wall-clock runs on the shared machine "
-                 "(noisy: the read and evaluate ratios above are the measurement).", "", *plan_rows, ""]
+                 f"seed 0), each in its own subprocess, the sides in alternating order, {args.plan_rounds} "
+                 "round(s); every figure is the least over the rounds (wall-clock search times on the shared "
+                 "machine are noisy: the read and evaluate ratios above are the measurement). 'read in the plan' and "
+                 "'evaluate w/o FC' are the CPU time inside ContactReader.read and GraspSimulator._evaluate "
+                 "(less the FC test) during the plan, timed by wrappers: there the caches are cold, so a "
+                 "closing's read costs more than in the replay.", "", *plan_rows, ""]
     Path(args.out).write_text("\n".join(text), encoding="utf-8")
     print(f"wrote {args.out}")
     return 0
