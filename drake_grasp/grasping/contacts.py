@@ -37,6 +37,7 @@ __all__ = ["Contact", "ContactReader", "PROJECTION_RADIUS"]
 PROJECTION_RADIUS = 0.005
 _COPLANAR = math.cos(math.radians(1.0))  # faces closer than 1° are one face
 _ON_FACE = 1e-6  # [m] a witness point this close to a face plane lies on it
+_SMALL_PIECE = 32  # faces: up to this many, a piece's plane test runs in plain Python
 
 
 @dataclass(frozen=True)
@@ -177,6 +178,11 @@ class ContactReader:
         self._link_of = {gid.get_value(): k for gid, k in link_of.items()}
         self._piece_of = {gid.get_value(): k for gid, k in scene.piece_of.items()}
         self._planes = scene.piece_planes
+        # pieces of few faces: (faces as (nx, ny, nz, offset) floats, which faces are within 1° of
+        # which, the normals) for the plain-Python plane test
+        self._small = {k: (list(zip(*normals.T.tolist(), offsets.tolist())),
+                           (normals @ normals.T >= _COPLANAR).tolist(), normals)
+                       for k, (normals, offsets) in enumerate(self._planes) if len(normals) <= _SMALL_PIECE}
         self.tol, self.merge = float(contact_tolerance), float(merge_distance)
         obj = scene.obj
         self.project = bool(project and not getattr(obj, "is_convex", False))
@@ -256,23 +262,30 @@ class ContactReader:
 
     def _piece_normals(self, rows, pieces: list, p: np.ndarray, dists: list, sides: list) -> np.ndarray:
         """Inward unit normals (len(rows), 3) at the witness points p[rows] (module docstring):
-        one plane test per touched piece."""
+        a piece of few faces (a box: 12) is tested in plain Python, point by point; the others
+        with one array test per touched piece."""
         out = np.empty((len(rows), 3))
-        touched = [pieces[i] for i in rows.tolist()]
-        if len(set(touched)) == 1:  # one piece (always for a convex object): no grouping
-            groups = {touched[0]: range(len(rows))}
-        else:
-            groups: dict[int, list] = {}
-            for j, piece in enumerate(touched):
-                groups.setdefault(piece, []).append(j)
         corners = []  # (row, the faces it lies on) at an edge or a vertex of its piece
+        groups: dict[int, list] = {}
+        for j, (i, (x, y, z)) in enumerate(zip(rows.tolist(), p[rows].tolist())):
+            small = self._small.get(pieces[i])
+            if small is None:
+                groups.setdefault(pieces[i], []).append(j)
+                continue
+            planes, coplanar, normals = small
+            s = [a * x + b * y + c * z - d for a, b, c, d in planes]  # signed distance to each face plane
+            top = max(s) - _ON_FACE
+            active = [f for f, v in enumerate(s) if v >= top]  # the faces the point lies on
+            if all(coplanar[active[0]][f] for f in active):  # all within 1° of the first
+                out[j] = -normals[active[0]]  # the interior of a face (or of coplanar faces)
+            else:
+                corners.append((j, normals[active]))
         for piece, at in groups.items():
             normals, offsets = self._planes[piece]
-            sel = slice(None) if len(at) == len(rows) else at
-            s = p[rows[sel]] @ normals.T - offsets  # (r, faces): signed distance to each face plane
+            s = p[rows[at]] @ normals.T - offsets  # (r, faces): signed distance to each face plane
             active = s >= s.max(axis=1, keepdims=True) - _ON_FACE  # the faces the point lies on
             n_face = normals[active.argmax(axis=1)]  # the first of them
-            out[sel] = -n_face  # the interior of a face (or of coplanar faces)
+            out[at] = -n_face  # the interior of a face (or of coplanar faces)
             flat = ((n_face @ normals.T >= _COPLANAR) | ~active).all(axis=1)  # all within 1° of the first
             if not flat.all():
                 corners += [(at[a], normals[active[a]]) for a in (~flat).nonzero()[0].tolist()]
