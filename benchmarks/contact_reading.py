@@ -11,7 +11,8 @@ defaults), recording every closing's signed-distance pairs and every evaluation'
 FC result. The old commit's ``grasping/contacts.py`` and ``_evaluate`` (read with ``git show``)
 then replay them in the same process beside this tree's: ``read`` on every recorded closing and
 ``_evaluate`` on every recorded grasp with the FC test replaced by its recorded result (only the
-work around it is timed), the sides alternating pass by pass, ``--rounds`` times; the figure is
+work around it is timed), the sides alternating pass by pass, ``--rounds`` times (and, a third
+of them, each read after flushing the caches with a 32 MB sum, as in a plan); the figure is
 the least CPU time (``time.process_time``: the machine is shared, and wall time counts the other
 jobs' turns) per closing or grasp. The sides' outputs are compared bit for bit (points,
 normals, distances, links; Q_LP, FC, joints, open joints).
@@ -153,6 +154,17 @@ def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evalua
             reader.read(pairs)
         return time.process_time() - start
 
+    junk = np.ones(4_000_000)  # 32 MB: more than the caches
+
+    def cold_pass(reader):  # each read after the caches were flushed (as a plan's closing does)
+        spent = 0.0
+        for pairs in reads:
+            junk.sum()
+            start = time.process_time()
+            reader.read(pairs)
+            spent += time.process_time() - start
+        return spent
+
     def eval_pass(evaluate):
         nonlocal results
         results = iter(fc)
@@ -163,18 +175,20 @@ def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evalua
 
     new_eval = sim._evaluate
     old_eval = old_evaluate.__get__(sim)
-    best = {"read_old": [], "read_new": [], "eval_old": [], "eval_new": []}
+    best = {"read_old": [], "read_new": [], "cold_old": [], "cold_new": [], "eval_old": [], "eval_new": []}
     for k in range(rounds):
         sides = [("old", old_reader, old_eval), ("new", new_reader, new_eval)]
         for side, reader, evaluate in (sides if k % 2 == 0 else sides[::-1]):
             best[f"read_{side}"].append(read_pass(reader))
             best[f"eval_{side}"].append(eval_pass(evaluate))
+            if k < max(rounds // 3, 1):
+                best[f"cold_{side}"].append(cold_pass(reader))
     identical_reads = all(same_contacts(old_reader.read(p), new_reader.read(p)) for p in reads)
     results = iter(fc)
     old_grasps = [old_eval(*args) for args, _ in evals]
     results = iter(fc)
     identical_grasps = all(same_grasp(a, new_eval(*args)) for a, (args, _) in zip(old_grasps, evals))
-    out = {k: 1e6 * min(v) / max(len(reads) if k.startswith("read") else len(evals), 1) for k, v in best.items()}
+    out = {k: 1e6 * min(v) / max(len(evals) if k.startswith("eval") else len(reads), 1) for k, v in best.items()}
     out.update(closings=len(reads), grasps=len(evals), contacts=sum(len(new_reader.read(p)) for p in reads),
                identical=identical_reads and identical_grasps)
     return out
@@ -219,12 +233,14 @@ def main(argv=None) -> int:
     load_start = os.getloadavg()
     start = time.time()
     rows = ["| scene | closings / grasps / contacts | read old [µs/closing] | read new | new/old "
+            "| read after a cache flush old [µs/closing] | new | new/old "
             "| evaluate old [µs/grasp] | evaluate new | new/old | bit-identical |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in args.scenes:
         r = compare(scene, args.postures, args.seed, args.rounds, old_contacts, old_evaluate)
         row = (f"| {scene} | {r['closings']} / {r['grasps']} / {r['contacts']} | {r['read_old']:.1f} | "
-               f"{r['read_new']:.1f} | {r['read_new'] / r['read_old']:.2f} | {r['eval_old']:.1f} | "
+               f"{r['read_new']:.1f} | {r['read_new'] / r['read_old']:.2f} | {r['cold_old']:.0f} | "
+               f"{r['cold_new']:.0f} | {r['cold_new'] / r['cold_old']:.2f} | {r['eval_old']:.1f} | "
                f"{r['eval_new']:.1f} | {r['eval_new'] / r['eval_old']:.2f} | {'yes' if r['identical'] else 'NO'} |")
         rows.append(row)
         print(row, flush=True)
@@ -262,6 +278,8 @@ def main(argv=None) -> int:
             "Barrett hand, paper defaults, the same recorded closings for both sides, replayed in one process, "
             "the sides alternating pass by pass; each figure is the least CPU time per closing (read) or per "
             "tested grasp (evaluate, the FC test replaced by its recorded result) over the passes. "
+            "'after a cache flush': each read follows the sum of a 32 MB array (not timed), as a plan's "
+            "read follows a closing motion that evicts its code and data; a third of the passes. "
             "'bit-identical': every contact (link, point, normal, distance) and every grasp (Q_LP, FC, "
             "pose, joints, open joints, stops) of the two sides are equal bit for bit.", "", *rows, ""]
     if plan_rows:
