@@ -166,10 +166,11 @@ class PostureRBall:
     """The r_ball cost of a posture (-max r_ball over its FC grasps), computed only as far as asked.
 
     Each FC grasp keeps an upper bound on its r_ball, tightened on demand (the support function
-    along fixed directions first, then the climb of :func:`~drake_grasp.metrics.r_ball_upper_bound`
-    with the threshold in question), and its exact value once qhull gave it. The bounds are
-    on qhull's joggled value: the bound of the exact hull plus
-    :data:`~drake_grasp.metrics.JOGGLE_SLACK` × max |w|.
+    along fixed directions first, then the climb of :class:`~drake_grasp.metrics.RBallBound`
+    from the last hull's nearest facets, resumed as the threshold in question falls), and its
+    exact value once qhull gave it. The bounds are on qhull's joggled value: the bound of the
+    exact hull plus :data:`~drake_grasp.metrics.JOGGLE_SLACK` × max |w|. Only the work depends
+    on the bounds (and on the remembered hull, :data:`_WARM`): the answers are the exact ones.
 
     A lazy cost for :func:`drake_grasp.anneal.anneal`: :meth:`at_least` answers from the
     bounds, ``float()`` resolves the exact cost.
