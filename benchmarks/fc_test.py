@@ -215,24 +215,28 @@ def headline_lines(cases, rounds, reps):
     load_start = " ".join(_load())
     lines = ["## The FC test, n = 4, m = 8, program reused: each code's default side by side", "",
              f"`force_closure(points, normals, mu, 8, validate=False)` as the grasp simulation calls it; the",
-             f"codes take turns in each of {rounds} rounds of {reps} tests; median (10th percentile) of the",
-             "rounds' mean per test [µs]. LOAD", "",
-             "| case | " + " | ".join(f"{code}, {form}" for code, form in runs) + f" | today's default / {BEFORE}'s |",
+             f"codes take turns in each of {rounds} rounds of {reps} tests. Per test [µs]: the median over the",
+             "rounds of the thread's CPU time (what the test costs, whatever else runs on the 2 cores), then the",
+             "median and 10th percentile of the wall time. LOAD", "",
+             "| case | " + " | ".join(f"{code}, {form}" for code, form in runs) + f" | today's default / {BEFORE}'s (CPU) |",
              "|---|" + "---|" * (len(runs) + 1)]
     for name, points, normals, mu in cases:
         times = {key: [] for key in runs}
+        cpu = {key: [] for key in runs}
         for key, kwargs in runs.items():
             codes[key[0]].force_closure(points, normals, mu, 8, validate=False, **kwargs)  # builds the program
-        clock = time.perf_counter
+        clock, cpu_clock = time.perf_counter, time.thread_time
         for _ in range(rounds):
             for key, kwargs in runs.items():
                 test = codes[key[0]].force_closure
-                start = clock()
+                start, cpu_start = clock(), cpu_clock()
                 for _ in range(reps):
                     test(points, normals, mu, 8, validate=False, **kwargs)
                 times[key].append((clock() - start) / reps)
-        cells = [f"{us(np.median(v))} ({us(np.percentile(v, 10))})" for v in times.values()]
-        ratio = np.median(times[("today", "dual (default)")]) / np.median(times[(BEFORE, "primal (its default)")])
+                cpu[key].append((cpu_clock() - cpu_start) / reps)
+        cells = [f"{us(np.median(cpu[key]))}; wall {us(np.median(v))} ({us(np.percentile(v, 10))})"
+                 for key, v in times.items()]
+        ratio = np.median(cpu[("today", "dual (default)")]) / np.median(cpu[(BEFORE, "primal (its default)")])
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {ratio:.2f} |")
         print(lines[-1], flush=True)
     load = f"Load average {load_start} at the start, {' '.join(_load())} at the end."
