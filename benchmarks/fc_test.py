@@ -338,6 +338,49 @@ def search_lines(scenes, iterations, seed, rounds):
     return lines + [""]
 
 
+def plan_lines(scene, iterations, seed, passes):
+    """The FC test's share of a whole plan: one warm Planner, its search run with today's FC test
+    and with main's before this work (``drake_grasp.grasping.algorithm2.force_closure`` swapped),
+    taking turns; the FC calls are timed inside the plan as the search makes them."""
+    import drake_grasp.grasping.algorithm2 as algorithm2
+    from drake_grasp.plan import PlanConfig, Planner
+
+    planner = Planner(PlanConfig(object=scene, iterations=iterations, seed=seed))
+    original = algorithm2.force_closure
+    codes = {"today (dual)": original, f"{BEFORE} (primal)": load_baseline(BEFORE).force_closure}
+    rows = {name: [] for name in codes}
+    load_start = " ".join(_load())
+    for _ in range(passes):
+        for name, test in codes.items():
+            spent = [0.0, 0]
+
+            def timed(*args, **kwargs):
+                start = time.perf_counter()
+                try:
+                    return test(*args, **kwargs)
+                finally:
+                    spent[0] += time.perf_counter() - start
+                    spent[1] += 1
+
+            algorithm2.force_closure = timed
+            try:
+                result = planner.plan(progress=False)
+            finally:
+                algorithm2.force_closure = original
+            rows[name].append((result.time_s, spent[0], spent[1], result.q_lp))
+    lines = [f"## The FC test inside a plan: {scene}, {iterations} SA iterations, seed {seed}", "",
+             f"One warm Planner; the search run {passes} times with each FC test, taking turns (load average",
+             f"{load_start} at the start, {' '.join(_load())} at the end). Median over the runs:", "",
+             "| FC test | plan search [s] | FC tests | time in the FC test [s] | per test [µs] | share of the search | best Q_LP |",
+             "|---|---|---|---|---|---|---|"]
+    for name, runs in rows.items():
+        total, fc_time, calls, q = (float(np.median([r[i] for r in runs])) for i in range(4))
+        lines.append(f"| {name} | {total:.2f} | {calls:.0f} | {fc_time:.2f} | {us(fc_time / calls)} | "
+                     f"{fc_time / total:.0%} | {q:.6f} |")
+        print(lines[-1], flush=True)
+    return lines + [""]
+
+
 def table_1_lines(points, normals):
     paper_q = np.array([7.758, 12.443, 8.562, 3.109])
     lines = ["## Table 1, grasp 1 (Liu's grasp, μ = 0.5)", "",
@@ -388,6 +431,7 @@ def main() -> None:
     hot = hot_path_lines(hot_cases, hot_rounds, hot_reps)
     search = search_lines(("cube", "mug"), 3 if args.quick else 10, 0, 2 if args.quick else 5)
     print("\n".join(search), flush=True)
+    in_plan = plan_lines("cube", 3 if args.quick else 70, 0, 1 if args.quick else 2)
     if args.hot_only:
         return
     cases = [("Liu, μ = 0.3", liu_p, liu_n, 0.3, np.zeros(3), 1.0),
@@ -436,7 +480,8 @@ def main() -> None:
         "ray = rank check + Liu's",
         "LP (`RayShootingLP.solve`, wrenches rebuilt each call, as the paper's test rebuilds its own).",
         "",
-        *headline, "## Fig. 5: the paper's test against ray shooting", "", *lines, *summary, "", *hot, "", *search,
+        *headline, *in_plan, "## Fig. 5: the paper's test against ray shooting", "", *lines, *summary, "", *hot, "",
+        *search,
         *table_1_lines(liu_p, liu_n), "",
     ])
     print("\n".join(summary))
