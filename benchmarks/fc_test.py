@@ -14,7 +14,7 @@ Clarabel with its stock settings, today's code beside main's before the issue-12
 three, checking verdicts and Q_LP. Also reproduces Table 1 (grasp 1) and reports which
 conventions do it.
 
-    python benchmarks/fc_test.py [--quick] [--hot-only]
+    python benchmarks/fc_test.py [--quick] [--hot-only] [--headline-only]
 
 Prints the tables and writes ``benchmarks/results/fc_test.md``.
 """
@@ -40,6 +40,7 @@ from drake_grasp.metrics import r_ball
 from drake_grasp.paths import EXAMPLES_DIR
 
 RESULTS = Path(__file__).resolve().parent / "results" / "fc_test.md"
+HEADLINE = Path(__file__).resolve().parent / "results" / "fc_test_headline.md"  # --headline-only reruns
 EDGES = (4, 8, 12, 16, 20, 30, 50)
 
 
@@ -415,6 +416,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="short time budgets (a smoke run)")
     parser.add_argument("--hot-only", action="store_true", help="only the hot-path table (printed, not written)")
+    parser.add_argument("--headline-only", action="store_true",
+                        help=f"only the headline table, written to {HEADLINE.name} (for a rerun in a quiet window)")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     start_load = " ".join(_load())
@@ -428,6 +431,14 @@ def main() -> None:
     headline = headline_lines([("Liu, μ = 0.3 (not FC: LP infeasible)", liu_p, liu_n, 0.3),
                                ("Liu, μ = 0.5 (FC)", liu_p, liu_n, 0.5)], 4 if args.quick else 30, 100 if args.quick else 200)
     print("\n".join(headline), flush=True)
+    if args.headline_only:
+        HEADLINE.write_text("\n".join([
+            "# The FC test, n = 4, m = 8: a rerun of fc_test.md's headline table", "",
+            f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
+            f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')} (`python benchmarks/fc_test.py --headline-only`).", "",
+            *headline]))
+        print(f"wrote {HEADLINE}")
+        return
     hot = hot_path_lines(hot_cases, hot_rounds, hot_reps)
     search = search_lines(("cube", "mug"), 3 if args.quick else 10, 0, 2 if args.quick else 5)
     print("\n".join(search), flush=True)
