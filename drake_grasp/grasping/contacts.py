@@ -17,10 +17,13 @@ uniform grid over their boxes; the closest points are Ericson's (the arithmetic 
 **Order** (deterministic): by link in the hand's link order (palm first), then by the
 point's x, y, z. The first contact is the FC test's reduction point c_1.
 
-**Cost.** A closing has a handful of pairs, so :meth:`ContactReader.read` works on all of them
-at once: one grid look-up and one closest-point evaluation for the projection, one plane test per
-touched piece for the normals, plain floats for the merge. The arithmetic of each contact is
-the one described above, so the contacts do not depend on how they were batched.
+**Cost.** A closing has a handful of pairs and a plan has thousands of closings, so
+:meth:`ContactReader.read` keeps numpy calls few: one grid look-up and one closest-point
+evaluation over all of a closing's candidate triangles for the projection, one array plane test
+per touched piece for the normals (plain Python for a piece of at most 32 faces, e.g. a box),
+plain floats for the merge. Each contact's arithmetic is the one described above, so the
+contacts do not depend on how they were batched (benchmarks/contact_reading.py checks them
+bit for bit against the contact-by-contact code it replaced).
 """
 
 from __future__ import annotations
