@@ -431,13 +431,13 @@ def main() -> None:
     headline = headline_lines([("Liu, μ = 0.3 (not FC: LP infeasible)", liu_p, liu_n, 0.3),
                                ("Liu, μ = 0.5 (FC)", liu_p, liu_n, 0.5)], 4 if args.quick else 30, 100 if args.quick else 200)
     print("\n".join(headline), flush=True)
-    if args.headline_only:
-        HEADLINE.write_text("\n".join([
-            "# The FC test, n = 4, m = 8: a rerun of fc_test.md's headline table", "",
-            f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
-            f"commit {commit}, run {time.strftime('%Y-%m-%d %H:%M')} (`python benchmarks/fc_test.py --headline-only`).", "",
+    if args.headline_only:  # each rerun is added below the earlier ones: the spread is part of the figure
+        earlier = HEADLINE.read_text() if HEADLINE.exists() else "# The FC test, n = 4, m = 8: reruns of fc_test.md's headline table\n"
+        HEADLINE.write_text(earlier.rstrip("\n") + "\n\n" + "\n".join([
+            f"Run: machine {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
+            f"commit {commit}, {time.strftime('%Y-%m-%d %H:%M')} (`python benchmarks/fc_test.py --headline-only`).", "",
             *headline]))
-        print(f"wrote {HEADLINE}")
+        print(f"added a run to {HEADLINE}")
         return
     hot = hot_path_lines(hot_cases, hot_rounds, hot_reps)
     search = search_lines(("cube", "mug"), 3 if args.quick else 10, 0, 2 if args.quick else 5)
