@@ -252,7 +252,7 @@ class GraspSimulator:
             return SimulationOutcome((), 0, 0, False, missed=True)
         X = app.X_OH.copy()
         o, z = X[:3, 3].copy(), X[:3, :3] @ self.approach_axis
-        grasps, fc, collided, closings = [], 0, False, 0
+        closed_hands, collided, closings = [], False, 0
         driven = self.driven_links
         for k in range(cfg.max_backoffs + 1):
             back = k * cfg.d_back
@@ -265,13 +265,16 @@ class GraspSimulator:
             if closed.environment_contact:
                 collided = True
             elif len(contacts) >= 3:
-                grasp = self._evaluate(X, closed.joints, preshape, contacts, closed.stops,
-                                       closed.touched, False)
-                grasps.append(grasp)
-                fc += grasp.force_closure
+                closed_hands.append((X.copy(), closed))
             if cfg.loop == "paper":
                 if len(contacts) < 3:
                     break
             elif not any(c.link in driven for c in contacts):
                 break
+        # The FC tests after the loop, one after the other: the loop needs only the contact
+        # counts, and a test run between two closings costs ~4x its time in a row (the
+        # closing evicts the solver's data from the CPU caches; issue 12's measurements).
+        grasps = [self._evaluate(X_k, closed.joints, preshape, closed.contacts, closed.stops,
+                                 closed.touched, False) for X_k, closed in closed_hands]
+        fc = sum(grasp.force_closure for grasp in grasps)
         return SimulationOutcome(tuple(grasps), len(grasps), fc, collided, missed=False, closings=closings)
