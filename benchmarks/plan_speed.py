@@ -8,8 +8,8 @@ Parts (each measurement is one subprocess with its tree on PYTHONPATH, one proce
 them alike; a git worktree of each commit is made under ``$TMPDIR``, or reused):
 
 * ``speed``: the paper's defaults (Table 3: μ 1, m 8, 70 SA iterations, the Q_LP objective)
-  on the 12 scenes of ``objects/scenes.json``, this tree vs ``--old`` (default ea184b7):
-  the search time (``PlanResult.time_s``, scene set-up excluded), medians and ratios.
+  on the 12 scenes of ``objects/scenes.json``, this tree vs ``--old`` (one or more commits;
+  default ea184b7): the search time (``PlanResult.time_s``, scene set-up excluded), medians and ratios.
 * ``objective``: the same scenes, this tree with the Q_LP and with the r_ball objective, and
   ``--base`` (default 8c1e657, the commit before the lazy r_ball posture costs) with r_ball. The r_ball
   search and the Q_LP search walk to different postures (other closings, other tested
@@ -155,7 +155,7 @@ def commit_of(tree: Path) -> str:
 
 
 def part_speed(args, log) -> dict:
-    trees = {"this tree": ROOT, args.old: worktree(args.old)}
+    trees = {"this tree": ROOT, **{old: worktree(old) for old in args.old}}
     rows = []
     for seed in args.seeds:
         for i, scene in enumerate(args.scenes):
@@ -166,7 +166,7 @@ def part_speed(args, log) -> dict:
                 row = run(tree, {"kind": "scene", "scene": scene, "seed": seed, "objective": "q_lp"})
                 rows.append(dict(row, tree=label, scene=scene, seed=seed))
                 log(f"speed {scene} seed {seed} {label}: {row['time_s']:.2f} s")
-    return {"old": args.old, "rows": rows}
+    return {"old": list(args.old), "rows": rows}
 
 
 def part_objective(args, log) -> dict:
@@ -217,29 +217,36 @@ def render(data: dict) -> str:
                   f"before {meta['load_before']}, after {meta['load_after']}; seeds {meta['seeds']}.",
                   ""]
         if name == "speed":
-            old = part["old"]
+            olds = part["old"] if isinstance(part["old"], list) else [part["old"]]
             lines += [f"Q_LP objective, μ 1, m 8, 70 iterations, one process: search time [s] "
-                      f"(median over seeds), this tree vs {old}.", "",
-                      f"| scene | {old} [s] | this tree [s] | ratio old/new | tested old / new | ms per tested grasp old / new (ratio) | Q_LP old / new |",
-                      "|---|---|---|---|---|---|---|"]
-            ratios, olds, news, per = [], [], [], []
+                      f"(median over seeds), this tree vs {', '.join(olds)} (interleaved, scene "
+                      "by scene).", "",
+                      "| scene | this tree [s] | " + " | ".join(
+                          f"{old} [s] | ratio {old}/this | tested {old} / this | ms per tested grasp "
+                          f"{old} / this (ratio) | Q_LP {old} / this" for old in olds) + " |",
+                      "|---|---|" + "---|---|---|---|---|" * len(olds)]
+            news, olds_t, ratios, per = [], {o: [] for o in olds}, {o: [] for o in olds}, {o: [] for o in olds}
             for scene in meta["scenes"]:
-                o = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == old]
                 n = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == "this tree"]
-                to, tn = _med([r["time_s"] for r in o]), _med([r["time_s"] for r in n])
-                olds.append(to)
+                tn, kn = _med([r["time_s"] for r in n]), _med([r["tested"] for r in n])
                 news.append(tn)
-                ratios.append(to / tn)
-                ko, kn = _med([r['tested'] for r in o]), _med([r['tested'] for r in n])
-                po, pn = 1e3 * to / ko, 1e3 * tn / kn
-                per.append(po / pn)
-                lines.append(f"| {scene} | {to:.2f} | {tn:.2f} | {to / tn:.2f}× | "
-                             f"{ko:.0f} / {kn:.0f} | {po:.1f} / {pn:.1f} ({po / pn:.2f}×) | "
-                             f"{_f(_med([r['q_lp'] for r in o]), 3)} / {_f(_med([r['q_lp'] for r in n]), 3)} |")
-            lines += ["", f"Median plan time: {old} {statistics.median(olds):.2f} s, this tree "
-                      f"{statistics.median(news):.2f} s (max {max(news):.2f} s); median ratio "
-                      f"{statistics.median(ratios):.2f}×; per tested grasp, median ratio "
-                      f"{statistics.median(per):.2f}×.", ""]
+                cells = []
+                for old in olds:
+                    o = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == old]
+                    to, ko = _med([r["time_s"] for r in o]), _med([r["tested"] for r in o])
+                    po, pn = 1e3 * to / ko, 1e3 * tn / kn
+                    olds_t[old].append(to)
+                    ratios[old].append(to / tn)
+                    per[old].append(po / pn)
+                    cells.append(f"{to:.2f} | {to / tn:.2f}× | {ko:.0f} / {kn:.0f} | {po:.1f} / {pn:.1f} "
+                                 f"({po / pn:.2f}×) | {_f(_med([r['q_lp'] for r in o]), 3)} / "
+                                 f"{_f(_med([r['q_lp'] for r in n]), 3)}")
+                lines.append(f"| {scene} | {tn:.2f} | " + " | ".join(cells) + " |")
+            lines += ["", f"Median plan time: this tree {statistics.median(news):.2f} s (max "
+                      f"{max(news):.2f} s); " + "; ".join(
+                          f"{old} {statistics.median(olds_t[old]):.2f} s, median ratio {old}/this "
+                          f"{statistics.median(ratios[old]):.2f}× (per tested grasp "
+                          f"{statistics.median(per[old]):.2f}×)" for old in olds) + ".", ""]
         elif name == "objective":
             base = part["base"]
             lines += ["Same scenes and defaults; search time [s] of this tree with Q_LP and with "
@@ -319,7 +326,8 @@ def main(argv=None) -> int:
                    choices=["speed", "objective", "anytime"])
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
-    p.add_argument("--old", default="ea184b7", help="the commit of the speed part")
+    p.add_argument("--old", nargs="+", default=["ea184b7"],
+                   help="the older commit(s) the speed part runs beside this tree")
     p.add_argument("--base", default="8c1e657",
                    help="the r_ball objective before lazy posture costs (objective part)")
     args = p.parse_args(argv)
