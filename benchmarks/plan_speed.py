@@ -157,16 +157,17 @@ def commit_of(tree: Path) -> str:
 def part_speed(args, log) -> dict:
     trees = {"this tree": ROOT, **{old: worktree(old) for old in args.old}}
     rows = []
-    for seed in args.seeds:
-        for i, scene in enumerate(args.scenes):
-            order = list(trees.items())
-            if (i + seed) % 2:
-                order.reverse()
-            for label, tree in order:
-                row = run(tree, {"kind": "scene", "scene": scene, "seed": seed, "objective": "q_lp"})
-                rows.append(dict(row, tree=label, scene=scene, seed=seed))
-                log(f"speed {scene} seed {seed} {label}: {row['time_s']:.2f} s")
-    return {"old": list(args.old), "rows": rows}
+    for repeat in range(args.repeats):
+        for seed in args.seeds:
+            for i, scene in enumerate(args.scenes):
+                order = list(trees.items())
+                if (i + seed + repeat) % 2:
+                    order.reverse()
+                for label, tree in order:
+                    row = run(tree, {"kind": "scene", "scene": scene, "seed": seed, "objective": "q_lp"})
+                    rows.append(dict(row, tree=label, scene=scene, seed=seed, repeat=repeat))
+                    log(f"speed {scene} seed {seed} {label} (repeat {repeat}): {row['time_s']:.2f} s")
+    return {"old": list(args.old), "repeats": args.repeats, "rows": rows}
 
 
 def part_objective(args, log) -> dict:
@@ -197,6 +198,18 @@ def part_anytime(args, log) -> dict:
     return {"rows": rows}
 
 
+def _least_over_repeats(rows: list) -> list:
+    """One row per (scene, seed, tree): the least time of its repeats (same walk, checked)."""
+    best = {}
+    for r in rows:
+        key = (r["scene"], r["seed"], r["tree"])
+        if key in best:
+            assert best[key]["tested"] == r["tested"], ("repeats walked differently", key)
+        if key not in best or r["time_s"] < best[key]["time_s"]:
+            best[key] = r
+    return list(best.values())
+
+
 def _med(values):
     values = [v for v in values if v is not None]
     return statistics.median(values) if values else None
@@ -219,20 +232,21 @@ def render(data: dict) -> str:
         if name == "speed":
             olds = part["old"] if isinstance(part["old"], list) else [part["old"]]
             lines += [f"Q_LP objective, μ 1, m 8, 70 iterations, one process: search time [s] "
-                      f"(median over seeds), this tree vs {', '.join(olds)} (interleaved, scene "
-                      "by scene).", "",
+                      f"(median over seeds{', least of ' + str(part.get('repeats', 1)) + ' interleaved rounds' if part.get('repeats', 1) > 1 else ''}), "
+                      f"this tree vs {', '.join(olds)} (interleaved, scene by scene).", "",
                       "| scene | this tree [s] | " + " | ".join(
                           f"{old} [s] | ratio {old}/this | tested {old} / this | ms per tested grasp "
                           f"{old} / this (ratio) | Q_LP {old} / this" for old in olds) + " |",
                       "|---|---|" + "---|---|---|---|---|" * len(olds)]
             news, olds_t, ratios, per = [], {o: [] for o in olds}, {o: [] for o in olds}, {o: [] for o in olds}
+            rows = _least_over_repeats(part["rows"])
             for scene in meta["scenes"]:
-                n = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == "this tree"]
+                n = [r for r in rows if r["scene"] == scene and r["tree"] == "this tree"]
                 tn, kn = _med([r["time_s"] for r in n]), _med([r["tested"] for r in n])
                 news.append(tn)
                 cells = []
                 for old in olds:
-                    o = [r for r in part["rows"] if r["scene"] == scene and r["tree"] == old]
+                    o = [r for r in rows if r["scene"] == scene and r["tree"] == old]
                     to, ko = _med([r["time_s"] for r in o]), _med([r["tested"] for r in o])
                     po, pn = 1e3 * to / ko, 1e3 * tn / kn
                     olds_t[old].append(to)
@@ -326,6 +340,9 @@ def main(argv=None) -> int:
                    choices=["speed", "objective", "anytime"])
     p.add_argument("--scenes", nargs="+", default=list(SCENES))
     p.add_argument("--seeds", nargs="+", type=int, default=[0])
+    p.add_argument("--repeats", type=int, default=1,
+                   help="speed part: run each measurement this many times (rounds interleaved) "
+                        "and keep the least time (the machine's noise only adds time)")
     p.add_argument("--old", nargs="+", default=["ea184b7"],
                    help="the older commit(s) the speed part runs beside this tree")
     p.add_argument("--base", default="8c1e657",
