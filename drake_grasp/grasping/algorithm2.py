@@ -272,8 +272,9 @@ class GraspSimulator:
             elif not any(c.link in driven for c in contacts):
                 break
         # The FC tests after the loop, one after the other: the loop needs only the contact
-        # counts, and a test run between two closings costs ~4x its time in a row (the
-        # closing evicts the solver's data from the CPU caches; issue 12's measurements).
+        # counts, and a test run between two closings costs more than in a row (the closing
+        # evicts the solver's data from the CPU caches: 216-225 against 160-185 µs per test
+        # in a cube plan, side by side).
         grasps = [self._evaluate(X_k, closed.joints, preshape, closed.contacts, closed.stops,
                                  closed.touched, False) for X_k, closed in closed_hands]
         fc = sum(grasp.force_closure for grasp in grasps)
