@@ -200,6 +200,8 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--study", action="store_true", help="run the SA study instead")
     p.add_argument("--scenes", nargs="+", help="only these scenes (for a quick look)")
+    p.add_argument("--out", metavar="STEM", help="write benchmarks/results/STEM.md and .json "
+                   "instead of table3 / table3_r_ball (keeps an earlier commit's table)")
     p.add_argument("--objective", choices=tuple(OBJECTIVE_TEXT), default="q_lp",
                    help="the planner's objective (default q_lp, the paper's; r_ball writes "
                         "table3_r_ball.md)")
@@ -236,7 +238,7 @@ def main(argv=None) -> int:
     elapsed = time.perf_counter() - start
     text = write_markdown(rows, args.seeds, args.jobs, elapsed, args.objective)
     if not args.scenes:
-        stem = "table3" if args.objective == "q_lp" else "table3_r_ball"
+        stem = args.out or ("table3" if args.objective == "q_lp" else "table3_r_ball")
         (RESULTS / f"{stem}.md").write_text(text)
         (RESULTS / f"{stem}.json").write_text(json.dumps(rows, indent=1))
     print(text)
