@@ -26,12 +26,13 @@ import argparse
 import collections
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from trees import commit_of, dirty
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "closing_costs.md"
@@ -209,10 +210,7 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, default=30)
     args = parser.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    dirty = bool(subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "drake_grasp"],
-                                capture_output=True, text=True).stdout.strip())
+    commit, changed = commit_of(), dirty()
     load_before = os.getloadavg()
     rows = []
     for scene in args.scenes:
@@ -240,7 +238,7 @@ def main(argv=None) -> int:
         f"`python benchmarks/closing_costs.py --closings {args.closings} --iterations {args.iterations}` on "
         f"{platform.machine()}, {os.cpu_count()} cores, CPython {platform.python_version()}, "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}"
-        f"{' (+ uncommitted changes in drake_grasp/)' if dirty else ''}, load average before "
+        f"{' (+ uncommitted changes in drake_grasp/)' if changed else ''}, load average before "
         f"{' '.join(f'{v:.2f}' for v in load_before)}, after {' '.join(f'{v:.2f}' for v in load_after)}.",
         "",
         "Barrett hand, paper defaults; the first closings of a seed-0 plan replayed in one process "

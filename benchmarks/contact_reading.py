@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from trees import worktree
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("cube", "mug", "plane")
 
@@ -192,16 +194,6 @@ def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evalua
     out.update(closings=len(reads), grasps=len(evals), contacts=sum(len(new_reader.read(p)) for p in reads),
                identical=identical_reads and identical_grasps)
     return out
-
-
-def worktree(commit: str) -> Path:
-    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", commit], check=True, capture_output=True,
-                            text=True).stdout.strip()
-    path = Path(tempfile.gettempdir()) / f"drake_grasp-{commit}"
-    if not (path / "drake_grasp").is_dir():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), commit],
-                       check=True, capture_output=True)
-    return path
 
 
 def run_plan(tree: Path, scene: str) -> dict:

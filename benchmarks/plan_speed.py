@@ -38,6 +38,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from trees import commit_of, dirty, worktree
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
@@ -117,14 +119,6 @@ print(json.dumps(out))
 """
 
 
-def worktree(commit: str) -> Path:
-    path = Path(tempfile.gettempdir()) / f"drake_grasp-{commit}"
-    if not (path / "drake_grasp").is_dir():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), commit],
-                       check=True, capture_output=True)
-    return path
-
-
 def run(tree: Path, task: dict) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
     p = subprocess.run([sys.executable, "-c", WORKER, json.dumps(task)], env=env,
@@ -147,11 +141,6 @@ def frogger_meshes(folder: Path) -> dict:
         paths[name] = folder / f"{name}.stl"
         mesh.export(paths[name])
     return paths
-
-
-def commit_of(tree: Path) -> str:
-    return subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
-                          capture_output=True, text=True).stdout.strip()
 
 
 def part_speed(args, log) -> dict:
@@ -357,11 +346,9 @@ def main(argv=None) -> int:
     for name in args.parts:
         load_before = " ".join(f"{x:.2f}" for x in os.getloadavg())
         part = {"speed": part_speed, "objective": part_objective, "anytime": part_anytime}[name](args, log)
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "drake_grasp"],
-                               capture_output=True, text=True).stdout.strip() != ""
         part["meta"] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                         "machine": f"{platform.machine()}, {os.cpu_count()} cores, CPython {platform.python_version()}",
-                        "commit": commit_of(ROOT), "dirty": dirty, "load_before": load_before,
+                        "commit": commit_of(ROOT), "dirty": dirty(ROOT), "load_before": load_before,
                         "load_after": " ".join(f"{x:.2f}" for x in os.getloadavg()),
                         "seeds": args.seeds, "scenes": args.scenes}
         data[name] = part

@@ -20,9 +20,10 @@ import platform
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+from trees import worktree
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,14 +60,6 @@ print(json.dumps({"tested": tested, "fc": fc, "closings": closings, "time": elap
 
 SCENES = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
           "plane", "horse on table", "glass with obstacles")
-
-
-def worktree(commit: str) -> Path:
-    path = Path(tempfile.gettempdir()) / f"drake_grasp-{commit}"
-    if not (path / "drake_grasp").is_dir():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), commit],
-                       check=True, capture_output=True)
-    return path
 
 
 def measure(tree: Path, scene: str, n: int, seed: int, self_collision: bool) -> dict:

@@ -22,6 +22,8 @@ import sys
 import time
 from pathlib import Path
 
+from trees import commit_of, dirty
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "time_budget.md"
 SCENES = ("cube", "cylinder", "cone", "sphere", "polyhedron", "flask", "glass", "mug", "pipe",
@@ -55,10 +57,7 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0])
     parser.add_argument("--scenes", nargs="+", default=list(SCENES))
     args = parser.parse_args(argv)
-    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    dirty = bool(subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "drake_grasp"],
-                                capture_output=True, text=True).stdout.strip())
+    commit, changed = commit_of(), dirty()
     load_before = os.getloadavg()
     limits = [*args.limits, None]
     rows = {}
@@ -79,7 +78,7 @@ def main(argv=None) -> int:
              f"`python benchmarks/time_budget.py --limits {' '.join(f'{v:g}' for v in args.limits)} "
              f"--seeds {' '.join(map(str, args.seeds))}` on {platform.machine()}, {os.cpu_count()} cores, "
              f"CPython {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-             f"commit {commit}{' (+ uncommitted changes in drake_grasp/)' if dirty else ''}, load average before {' '.join(f'{v:.2f}' for v in load_before)}, after "
+             f"commit {commit}{' (+ uncommitted changes in drake_grasp/)' if changed else ''}, load average before {' '.join(f'{v:.2f}' for v in load_before)}, after "
              f"{' '.join(f'{v:.2f}' for v in load_after)}.", "",
              "Barrett hand, μ 1, m 8, Q_LP objective (lower is better), one process; the limit counts "
              "search time (set-up excluded). Medians over the seeds.", "",
