@@ -537,18 +537,14 @@ class Closer:
                     if self._touch(st, hit, q, stops):
                         if st.stopped:
                             continue
-                        L = st.L = self._bounds(st, q)
-                        gaps = {i: gaps[i] for i in st.links}
-                        st.acc_s, st.acc_d, st.acc_L = 0.0, gaps, dict(L)
+                        L, gaps = self._restart(st, q, gaps)
                         free = True
                 if st.s >= st.rest:  # a mover reached its closed position
                     while not st.stopped and st.s >= st.rest:
                         self._at_limit(st, q, stops)
                     if st.stopped:
                         continue
-                    L = st.L = self._bounds(st, q)
-                    gaps = {i: gaps[i] for i in st.links}
-                    st.acc_s, st.acc_d, st.acc_L = 0.0, gaps, dict(L)
+                    L, gaps = self._restart(st, q, gaps)
                     free = True
                 st.lo = st.s
                 if not free:
@@ -580,6 +576,14 @@ class Closer:
         broke = tuple(self.joint_names[j] for st in states for j in sorted(st.detached))
         return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
                           env_contact or env_fingers, steps, broke)
+
+    def _restart(self, st: ChainState, q: list, gaps: dict) -> tuple[dict, dict]:
+        """After a mode change (``_mode`` set s = 0 at the configuration q): the new mode's
+        bounds and its links' gaps, certified as the start of its first step."""
+        L = st.L = self._bounds(st, q)
+        gaps = {i: gaps[i] for i in st.links}
+        st.acc_s, st.acc_d, st.acc_L = 0.0, gaps, dict(L)
+        return L, gaps
 
     def _advance(self, st: ChainState, s_new: float, q: list) -> None:
         """Moves the chain to parameter s_new, adding its displacement bounds to ``moved``."""
