@@ -1,0 +1,34 @@
+"""The compiled kernels' decorator: numba's ``njit``, its cache in the user's cache directory.
+
+The closing sweep (:mod:`drake_grasp.grasping.sweep`) and the convex distance it steps on
+(:mod:`drake_grasp.grasping.gjk`) are compiled with numba: the closing loop is thousands of
+small steps per second whose Python bookkeeping cost more than the geometry itself
+(``benchmarks/results/closing_costs.md``). numba ships wheels for every platform Drake does,
+so nothing is built at install time.
+
+Compiled code is cached on disk so that only the first process compiles it (a few seconds).
+The cache goes to ``$NUMBA_CACHE_DIR`` when the user set it, else to ``numba/`` inside
+drake_grasp's own cache (:func:`drake_grasp.objects.default_cache_dir`): numba's default
+writes next to the source, which may be site-packages.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+from drake_grasp.objects import default_cache_dir
+
+__all__ = ["njit", "CACHE_DIR"]
+
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    numba.config.CACHE_DIR = str(default_cache_dir() / "numba")
+CACHE_DIR = numba.config.CACHE_DIR
+
+
+def njit(*args, **kwargs):
+    """``numba.njit`` with ``cache=True`` (and ``nogil``) unless given."""
+    kwargs.setdefault("cache", True)
+    kwargs.setdefault("nogil", True)
+    return numba.njit(*args, **kwargs)
