@@ -1,0 +1,374 @@
+"""drake_grasp.grasping.gjk against Drake's SceneGraph and against a certified convex program.
+
+Two independent references:
+
+* ``certified``: the distance as the second-order cone program min ‖Aᵀλ - Bᵀμ‖ over the two
+  simplices (Drake's MathematicalProgram, Clarabel), polished by an exact least-squares solve
+  on the solution's support, and bracketed by a certificate: the upper bound is ‖x - y‖ of the
+  polished pair, the lower bound min_i u·a_i - max_j u·b_j for u the unit vector along x - y
+  (valid for any u). The truth lies in [lower, upper]; we use it where the bracket is tight.
+* SceneGraph's ``ComputeSignedDistancePairClosestPoints`` on ``Box`` and ``Convex`` geometries
+  of free bodies at random poses (FCL's GJK).
+
+The safety contract (a returned distance never exceeds the truth by more than 1e-12 m) is
+checked on every pair against the certified lower bound.
+"""
+
+import numpy as np
+import pytest
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import Box, Convex
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+from pydrake.systems.framework import DiagramBuilder
+from scipy.spatial import ConvexHull
+
+from conftest import tries
+from drake_grasp.grasping.gjk import gjk_distance, gjk_distance_transformed
+
+SAFE = 1e-12  # [m] the most a returned distance may exceed the truth
+AGREE_ABS, AGREE_REL = 1e-9, 1e-9  # [m], [-] agreement with a reference
+
+
+def _agree(d, ref):
+    return abs(d - ref) <= AGREE_ABS + AGREE_REL * abs(ref)
+
+
+# ---------------------------------------------------------------------------------------------
+# The certified reference
+
+
+def _lower_bound(A, B, u):
+    """A certificate: every point of conv(A) - conv(B) is at least this far along unit u."""
+    return float(np.min(A @ u) - np.max(B @ u))
+
+
+def certified(A, B):
+    """(lower, upper) bounds on the distance between conv(A) and conv(B), from an SOCP."""
+    na, nb = len(A), len(B)
+    prog = MathematicalProgram()
+    lam = prog.NewContinuousVariables(na, "lam")
+    mu = prog.NewContinuousVariables(nb, "mu")
+    t = prog.NewContinuousVariables(1, "t")[0]
+    M = np.hstack([A.T, -B.T])
+    x = np.concatenate([lam, mu])
+    # t >= ‖M x‖ as a Lorentz cone on (t, M x).
+    prog.AddLorentzConeConstraint(
+        np.vstack([np.eye(1, na + nb + 1, na + nb), np.hstack([M, np.zeros((3, 1))])]),
+        np.zeros(4),
+        np.concatenate([x, [t]]),
+    )
+    prog.AddLinearCost(t)
+    prog.AddLinearEqualityConstraint(np.ones((1, na)), [1.0], lam)
+    prog.AddLinearEqualityConstraint(np.ones((1, nb)), [1.0], mu)
+    prog.AddBoundingBoxConstraint(0.0, 1.0, x)
+    options = SolverOptions()
+    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+        options.SetOption(ClarabelSolver.id(), name, 1e-12)
+    result = ClarabelSolver().Solve(prog, None, options)
+    assert result.is_success(), result.get_solution_result()
+    raw = result.GetSolution(x)
+
+    def pair_bounds(z):
+        z = np.clip(z, 0.0, None)
+        za, zb = z[:na], z[na:]
+        if za.sum() <= 0 or zb.sum() <= 0:
+            return -np.inf, np.inf
+        gap = A.T @ (za / za.sum()) - B.T @ (zb / zb.sum())
+        upper = float(np.linalg.norm(gap))
+        lower = _lower_bound(A, B, gap / upper) if upper > 0 else -np.inf
+        return lower, upper
+
+    lower, upper = pair_bounds(raw)
+    # Polish: the KKT system of the least-squares problem on a candidate support (the
+    # solution's, or the vertices within rounding of the supporting planes normal to the best
+    # direction so far). A polished pair bounds from above only if it is feasible; its
+    # direction always gives a lower bound.
+    gap = M @ raw
+    for support in range(4):
+        if support == 0:
+            support = np.flatnonzero(raw > 1e-7 * raw.max())
+        else:
+            if np.linalg.norm(gap) == 0:
+                break
+            u = gap / np.linalg.norm(gap)
+            da, db = A @ u, B @ u
+            tol = 1e-9 * (1 + np.abs(da).max() + np.abs(db).max())
+            support = np.concatenate([np.flatnonzero(da <= da.min() + tol), na + np.flatnonzero(db >= db.max() - tol)])
+        ia = support[support < na]
+        k = len(support)
+        if not 0 < len(ia) < k:
+            continue
+        Ms = M[:, support]
+        E = np.zeros((2, k))
+        E[0, : len(ia)] = 1.0
+        E[1, len(ia):] = 1.0
+        kkt = np.block([[2 * Ms.T @ Ms, E.T], [E, np.zeros((2, 2))]])
+        rhs = np.concatenate([np.zeros(k), [1.0, 1.0]])
+        z = np.zeros(na + nb)
+        z[support] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][:k]
+        gap = M @ z
+        if np.linalg.norm(gap) > 0:
+            lower = max(lower, _lower_bound(A, B, gap / np.linalg.norm(gap)))
+        if z.min() >= -1e-12:
+            upper = min(upper, pair_bounds(z)[1])
+    return lower, upper
+
+
+def _check_certified(A, B, tight=1e-12):
+    """Compares gjk_distance with the certified bracket; returns (distance, lower, upper)."""
+    d = gjk_distance(A, B)
+    lower, upper = certified(A, B)
+    assert d <= max(upper, 0.0) + SAFE, (d, lower, upper)
+    if upper - lower <= tight:  # the truth is known to within `tight`
+        assert d <= max(lower, 0.0) + SAFE, (d, lower, upper)  # the safety contract
+        if upper <= 1e-12:
+            assert d <= 1e-12, (d, lower, upper)
+        elif lower > 1e-12:
+            assert d >= 0 and _agree(d, upper), (d, lower, upper)
+    return d, lower, upper
+
+
+# ---------------------------------------------------------------------------------------------
+# Small random sets, degenerate ones included, against the certified reference
+
+def _random_set(rng, kind, scale):
+    n = int(rng.integers(1, 9))
+    P = rng.normal(size=(n, 3))
+    if kind == "collinear":
+        P = np.outer(rng.normal(size=n), rng.normal(size=3)) + rng.normal(size=3)
+    elif kind == "coplanar":
+        P = rng.normal(size=(n, 2)) @ rng.normal(size=(2, 3)) + rng.normal(size=3)
+    elif kind == "point":
+        P = rng.normal(size=(1, 3))
+    elif kind == "duplicates":
+        P = np.repeat(P, rng.integers(1, 4, size=n), axis=0)
+        rng.shuffle(P)
+    return np.ascontiguousarray(P * scale)
+
+
+KINDS = ("general", "collinear", "coplanar", "point", "duplicates")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_small_sets_match_the_certified_distance(kind):
+    rng = np.random.default_rng(KINDS.index(kind))
+    checked = overlapping = 0
+    for _ in range(120):
+        scale = 10.0 ** rng.uniform(-3, 0.3)  # 1 mm .. 2 m
+        A = _random_set(rng, kind, scale)
+        B = _random_set(rng, rng.choice(KINDS), scale) + rng.normal(size=3) * scale * rng.uniform(0, 3)
+        d, lower, upper = _check_certified(A, B)
+        checked += upper - lower <= 1e-12
+        overlapping += d < 0
+        if d < 0:
+            assert lower <= 1e-9 * scale, (d, lower, upper)  # overlap is not claimed falsely
+    assert checked >= 100, checked  # the reference was tight on most pairs
+
+
+def test_coplanar_sets_in_one_plane():
+    """Both sets in the same plane: a flat Minkowski difference, overlapping or not."""
+    rng = np.random.default_rng(7)
+    signs = set()
+    for _ in range(100):
+        basis = np.linalg.qr(rng.normal(size=(3, 3)))[0][:2]
+        A = rng.normal(size=(6, 2)) @ basis
+        B = (rng.normal(size=(6, 2)) + rng.normal(size=2) * 2) @ basis
+        d, lower, upper = _check_certified(np.ascontiguousarray(A), np.ascontiguousarray(B))
+        signs.add(d < 0)
+    assert signs == {True, False}
+
+
+def test_a_point_inside_and_on_a_box():
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * 0.05
+    assert gjk_distance(np.zeros((1, 3)), corners) == -1.0
+    assert gjk_distance(corners, np.array([[0.0, 0.02, -0.03]])) == -1.0
+    assert gjk_distance(np.array([[0.05, 0.01, 0.02]]), corners) <= 1e-12  # on a face
+    assert gjk_distance(np.array([[0.05, 0.05, 0.05]]), corners) <= 1e-12  # on a corner
+    d = gjk_distance(np.array([[0.08, 0.09, 0.05]]), corners)
+    assert abs(d - np.hypot(0.03, 0.04)) <= 1e-15
+
+
+# ---------------------------------------------------------------------------------------------
+# Boxes: parallel faces, the closing loop's common case
+
+def _box(half):
+    return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * half
+
+
+@pytest.mark.parametrize("gap", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1])
+def test_parallel_box_faces(gap):
+    """A finger box closing flat onto a cube face, offset sideways, in a random common frame."""
+    rng = np.random.default_rng(int(-np.log10(gap)))
+    cube = _box(np.array([0.03, 0.03, 0.03]))
+    finger = _box(np.array([0.005, 0.01, 0.025]))
+    for _ in range(50):
+        shift = np.array([0.03 + 0.005 + gap, *rng.uniform(-0.03, 0.03, size=2)])
+        R = _random_rotation(rng)
+        p = rng.uniform(-1, 1, size=3)
+        A = np.ascontiguousarray((finger + shift) @ R.matrix().T + p)
+        B = np.ascontiguousarray(cube @ R.matrix().T + p)
+        d = gjk_distance(A, B)
+        assert d <= gap + SAFE and _agree(d, gap), (d, gap)
+        assert _agree(gjk_distance(B, A), gap)
+
+
+def test_touching_and_overlapping_boxes():
+    rng = np.random.default_rng(3)
+    cube = _box(np.array([0.03, 0.03, 0.03]))
+    for _ in range(100):
+        R = _random_rotation(rng).matrix()
+        p = rng.uniform(-1, 1, size=3)
+        side = rng.uniform(-0.03, 0.03, size=2)
+        touching = _box(np.array([0.01, 0.01, 0.01])) + [0.04, *side]
+        overlapping = touching - [rng.uniform(1e-6, 0.02), 0.0, 0.0]
+        B = np.ascontiguousarray(cube @ R.T + p)
+        assert gjk_distance(np.ascontiguousarray(touching @ R.T + p), B) <= 1e-12
+        assert gjk_distance(np.ascontiguousarray(overlapping @ R.T + p), B) == -1.0
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    return RotationMatrix(Quaternion(q / np.linalg.norm(q)))
+
+
+# ---------------------------------------------------------------------------------------------
+# The transformed variant
+
+def test_transformed_equals_plain_on_moved_vertices():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        A = rng.normal(size=(int(rng.integers(1, 40)), 3)) * 0.1
+        B = rng.normal(size=(int(rng.integers(1, 40)), 3)) * 0.1 + rng.normal(size=3) * 0.3
+        R = _random_rotation(rng).matrix()
+        p = rng.normal(size=3) * 0.2
+        plain = gjk_distance(np.ascontiguousarray(A @ R.T + p), B)
+        moved = gjk_distance_transformed(A, R, p, B)
+        assert (plain < 0) == (moved < 0)
+        assert abs(plain - moved) <= 1e-12, (plain, moved)
+
+
+# ---------------------------------------------------------------------------------------------
+# Against SceneGraph
+
+def _scene_shapes(rng):
+    """(shape, local vertices) for boxes and random hulls of 4..300 vertices, 1 mm .. 2 m."""
+    shapes = []
+    for size in (0.002, 0.02, 0.05, 0.1, 0.5, 1.5):
+        half = rng.uniform(0.2, 1.0, size=3) * size / 2
+        shapes.append((Box(*(2 * half)), _box(half)))
+    for k, n in enumerate((4, 8, 12, 20, 50, 50, 100, 150, 300, 300)):
+        size = (0.001, 0.01, 0.03, 0.05, 0.08, 0.2, 0.1, 0.4, 0.06, 2.0)[k]
+        points = rng.normal(size=(n * 3, 3)) * rng.uniform(0.3, 1.0, size=3)
+        if k % 2:
+            points /= np.linalg.norm(points, axis=1, keepdims=True)  # round hulls
+        points = points * size / 2
+        hull = points[ConvexHull(points).vertices]
+        shapes.append((Convex(hull.T.copy(), f"hull{k}"), np.ascontiguousarray(hull)))
+    return shapes
+
+
+def build_scene():
+    """A plant with one free body per shape of ``_scene_shapes`` and its SceneGraph."""
+    rng = np.random.default_rng(2026)
+    shapes = _scene_shapes(rng)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    bodies, ids = [], []
+    for k, (shape, _) in enumerate(shapes):
+        body = plant.AddRigidBody(f"body{k}", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+        ids.append(plant.RegisterCollisionGeometry(body, RigidTransform(), shape, f"g{k}", CoulombFriction(1, 1)))
+        bodies.append(body)
+    plant.Finalize()
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    return dict(
+        plant=plant,
+        scene_graph=scene_graph,
+        context=context,
+        plant_context=plant.GetMyContextFromRoot(context),
+        sg_context=scene_graph.GetMyContextFromRoot(context),
+        bodies=bodies,
+        ids=ids,
+        vertices=[v for _, v in shapes],
+    )
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene()
+
+
+def _scene_graph_distance(scene, i, j, X_WA, X_WB):
+    plant, pc = scene["plant"], scene["plant_context"]
+    plant.SetFreeBodyPose(pc, scene["bodies"][i], X_WA)
+    plant.SetFreeBodyPose(pc, scene["bodies"][j], X_WB)
+    query = scene["scene_graph"].get_query_output_port().Eval(scene["sg_context"])
+    return query.ComputeSignedDistancePairClosestPoints(scene["ids"][i], scene["ids"][j]).distance
+
+
+def _ours(scene, i, j, X_WA, X_WB):
+    X_BA = X_WB.inverse() @ X_WA
+    return gjk_distance_transformed(
+        scene["vertices"][i], X_BA.rotation().matrix(), X_BA.translation(), scene["vertices"][j]
+    )
+
+
+def test_random_pairs_match_scene_graph(scene):
+    """Random shapes at random poses, from deep overlap to well apart.
+
+    Where SceneGraph and we disagree (FCL's GJK overestimates some Box–Convex and Box–Box
+    distances, flexible-collision-library/fcl#508), the certified distance arbitrates and we
+    must match it.
+    """
+    rng = np.random.default_rng(5)
+    n = len(scene["ids"])
+    size = [np.ptp(v, axis=0).max() for v in scene["vertices"]]
+    disjoint = overlapping = 0
+    disagreements = []
+    for _ in tries(lambda: disjoint < 1000 or overlapping < 100, cap=5000):
+        i, j = rng.choice(n, size=2, replace=False)
+        X_WA = RigidTransform(_random_rotation(rng), rng.uniform(-0.5, 0.5, size=3))
+        reach = (size[i] + size[j]) / 2 * rng.uniform(0.0, 1.6)
+        u = rng.normal(size=3)
+        X_WB = RigidTransform(_random_rotation(rng), X_WA.translation() + reach * u / np.linalg.norm(u))
+        ref = _scene_graph_distance(scene, i, j, X_WA, X_WB)
+        ours = _ours(scene, i, j, X_WA, X_WB)
+        if abs(ref) <= 1e-9:
+            continue  # touching within SceneGraph's rounding: decided by the tests above
+        disjoint += ref > 0
+        overlapping += ref < 0
+        agree = _agree(ours, ref) and ours <= ref + SAFE if ref > 0 else ours == -1.0
+        if not agree:
+            disagreements.append((i, j, X_WA, X_WB, ref, ours))
+    for i, j, X_WA, X_WB, ref, ours in disagreements:
+        A = np.ascontiguousarray(scene["vertices"][i] @ X_WA.rotation().matrix().T + X_WA.translation())
+        B = np.ascontiguousarray(scene["vertices"][j] @ X_WB.rotation().matrix().T + X_WB.translation())
+        lower, upper = certified(A, B)
+        context = (i, j, ref, ours, lower, upper)
+        if upper <= 1e-12:  # they overlap or touch: SceneGraph saw a gap
+            assert ours <= 1e-12, context
+        else:
+            assert upper - lower <= 1e-9 * upper, context  # the truth is known
+            assert ours <= lower + SAFE and _agree(ours, upper), context
+    assert len(disagreements) <= 0.02 * disjoint, len(disagreements)
+
+
+def test_box_faces_match_scene_graph(scene):
+    """Two boxes of the scene face to face, parallel, at gaps 1 µm .. 10 cm."""
+    boxes = [k for k, v in enumerate(scene["vertices"]) if len(v) == 8][1:5]
+    rng = np.random.default_rng(9)
+    for gap in (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1):
+        for _ in range(10):
+            i, j = rng.choice(boxes, size=2, replace=False)
+            hi, hj = scene["vertices"][i].max(axis=0), scene["vertices"][j].max(axis=0)
+            R = _random_rotation(rng)
+            X_WA = RigidTransform(R, rng.uniform(-0.5, 0.5, size=3))
+            offset = [hi[0] + hj[0] + gap, *rng.uniform(-1, 1, size=2) * hj[1:] * 0.5]
+            X_WB = X_WA @ RigidTransform(offset)
+            ref = _scene_graph_distance(scene, i, j, X_WA, X_WB)
+            ours = _ours(scene, i, j, X_WA, X_WB)
+            assert ours <= gap + SAFE and _agree(ours, gap), (gap, ours)
+            assert _agree(ref, gap), (gap, ref)  # SceneGraph agrees on these too
