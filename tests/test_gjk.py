@@ -26,7 +26,13 @@ from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial import ConvexHull
 
 from conftest import tries
-from drake_grasp.grasping.gjk import gjk_distance, gjk_distance_transformed
+from drake_grasp.compiled import njit
+from drake_grasp.grasping.gjk import (
+    WARM_START_SIZE,
+    gjk_distance,
+    gjk_distance_transformed,
+    gjk_distance_warm,
+)
 
 SAFE = 1e-12  # [m] the most a returned distance may exceed the truth
 AGREE_ABS, AGREE_REL = 1e-9, 1e-9  # [m], [-] agreement with a reference
@@ -372,3 +378,68 @@ def test_box_faces_match_scene_graph(scene):
             ours = _ours(scene, i, j, X_WA, X_WB)
             assert ours <= gap + SAFE and _agree(ours, gap), (gap, ours)
             assert _agree(ref, gap), (gap, ref)  # SceneGraph agrees on these too
+
+
+# ---------------------------------------------------------------------------------------------
+# The warm start, and calls from compiled code
+
+@njit(cache=False)  # a cached caller would keep a stale copy of gjk's code (numba#1833)
+def _closing_sweep(A, R, p, B, simplex, out_warm, out_cold):
+    """Distances along a pose sequence from compiled code, warm and cold."""
+    for k in range(R.shape[0]):
+        out_warm[k] = gjk_distance_warm(A, R[k], p[k], B, simplex)
+        out_cold[k] = gjk_distance_transformed(A, R[k], p[k], B)
+
+
+def _sweep_poses(rng, n, start, end):
+    """n poses from `start` toward `end` (RigidTransforms), rotation and position interpolated."""
+    q0 = start.rotation().ToQuaternion().wxyz()
+    q1 = end.rotation().ToQuaternion().wxyz()
+    q1 = q1 if q0 @ q1 >= 0 else -q1
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    for k, s in enumerate(1 - 0.5 ** np.arange(n)):  # halving steps, as conservative advancement
+        q = (1 - s) * q0 + s * q1
+        R[k] = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        p[k] = (1 - s) * start.translation() + s * end.translation()
+    return R, p
+
+
+def test_warm_start_equals_cold_along_closing_sweeps(scene):
+    """From compiled code, the warm call returns the cold call's distance at every step."""
+    rng = np.random.default_rng(21)
+    vertices = scene["vertices"]
+    size = [np.ptp(v, axis=0).max() for v in vertices]
+    simplex = np.zeros(WARM_START_SIZE, np.int64)
+    signs = set()
+    for _ in range(200):
+        i, j = rng.choice(len(vertices), size=2, replace=False)
+        reach = (size[i] + size[j]) / 2
+        u0, u1 = rng.normal(size=3), rng.normal(size=3)
+        start = RigidTransform(_random_rotation(rng), 2 * reach * u0 / np.linalg.norm(u0))
+        end = RigidTransform(_random_rotation(rng), reach * rng.uniform(0.3, 1.2) * u1 / np.linalg.norm(u1))
+        R, p = _sweep_poses(rng, 12, start, end)
+        warm, cold = np.empty(len(R)), np.empty(len(R))
+        if rng.uniform() < 0.5:
+            simplex[:] = 0  # else: the previous pair's simplex, a wrong but valid start
+        _closing_sweep(vertices[i], R, p, vertices[j], simplex, warm, cold)
+        assert np.all((warm < 0) == (cold < 0)), (warm, cold)
+        assert np.all(np.abs(warm - cold) <= 1e-12 + 1e-10 * np.abs(cold)), (warm, cold)
+        assert 1 <= simplex[0] <= 3
+        assert np.all(simplex[1:2 * simplex[0]:2] < len(vertices[i]))
+        assert np.all(simplex[2:2 * simplex[0] + 1:2] < len(vertices[j]))
+        signs |= set(np.sign(cold))
+    assert signs == {-1.0, 1.0}
+
+
+@pytest.mark.parametrize("garbage", [[5, 0, 0, 0, 0, 0, 0], [2, 0, 0, 99, 0, 0, 0], [1, -1, 0, 0, 0, 0, 0],
+                                     [3, 0, 0, 1, 1, 2, 400]])
+def test_an_invalid_warm_start_is_a_cold_start(garbage):
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(12, 3)) * 0.02
+    B = rng.normal(size=(30, 3)) * 0.05
+    R = _random_rotation(rng).matrix()
+    p = np.array([0.2, 0.0, 0.0])
+    simplex = np.array(garbage, np.int64)
+    assert gjk_distance_warm(A, R, p, B, simplex) == gjk_distance_transformed(A, R, p, B)
+    assert 1 <= simplex[0] <= 3

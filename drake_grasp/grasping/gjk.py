@@ -44,6 +44,8 @@ from drake_grasp.compiled import njit
 __all__ = [
     "gjk_distance",
     "gjk_distance_transformed",
+    "gjk_distance_warm",
+    "WARM_START_SIZE",
     "OVERLAP",
     "TOUCH_TOL",
     "ABS_TOL",
@@ -81,6 +83,11 @@ def _sub(a, b):
 
 
 @njit
+def _xyz(a):
+    return (a[0], a[1], a[2])
+
+
+@njit
 def _cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
@@ -93,20 +100,64 @@ def _volume(a, b, c, d):
 
 @njit
 def _argmax(V, d0, d1, d2):
-    """Index of the row of V (n, 3) with the largest dot product with (d0, d1, d2)."""
-    best = -math.inf
-    k = 0
-    for i in range(V.shape[0]):
-        s = d0 * V[i, 0] + d1 * V[i, 1] + d2 * V[i, 2]
-        if s > best:
-            best = s
-            k = i
-    return k
+    """Index of the row of V (n, 3) with the largest dot product with (d0, d1, d2).
+
+    Four interleaved running maxima (independent dependency chains) for large sets; ties go
+    to the lowest index either way.
+    """
+    n = V.shape[0]
+    b0 = b1 = b2 = b3 = -math.inf
+    k0 = k1 = k2 = k3 = 0
+    i = 0
+    if n >= 32:
+        while i + 4 <= n:
+            s0 = d0 * V[i, 0] + d1 * V[i, 1] + d2 * V[i, 2]
+            s1 = d0 * V[i + 1, 0] + d1 * V[i + 1, 1] + d2 * V[i + 1, 2]
+            s2 = d0 * V[i + 2, 0] + d1 * V[i + 2, 1] + d2 * V[i + 2, 2]
+            s3 = d0 * V[i + 3, 0] + d1 * V[i + 3, 1] + d2 * V[i + 3, 2]
+            if s0 > b0:
+                b0, k0 = s0, i
+            if s1 > b1:
+                b1, k1 = s1, i + 1
+            if s2 > b2:
+                b2, k2 = s2, i + 2
+            if s3 > b3:
+                b3, k3 = s3, i + 3
+            i += 4
+    while i < n:
+        s0 = d0 * V[i, 0] + d1 * V[i, 1] + d2 * V[i, 2]
+        if s0 > b0:
+            b0, k0 = s0, i
+        i += 1
+    if b1 > b0 or (b1 == b0 and k1 < k0):
+        b0, k0 = b1, k1
+    if b2 > b0 or (b2 == b0 and k2 < k0):
+        b0, k0 = b2, k2
+    if b3 > b0 or (b3 == b0 and k3 < k0):
+        k0 = k3
+    return k0
+
+
+@njit
+def _point(A, R, p, B, i, j):
+    """The point X·A[i] - B[j] of C, carrying its vertex indices: (x, y, z, i, j)."""
+    a0, a1, a2 = A[i, 0], A[i, 1], A[i, 2]
+    return (
+        R[0] * a0 + R[1] * a1 + R[2] * a2 + p[0] - B[j, 0],
+        R[3] * a0 + R[4] * a1 + R[5] * a2 + p[1] - B[j, 1],
+        R[6] * a0 + R[7] * a1 + R[8] * a2 + p[2] - B[j, 2],
+        i,
+        j,
+    )
 
 
 @njit
 def _support(A, R, p, B, v):
-    """The point s_A(-v) - s_B(v) of C = X·A - B, X = (R, p), with the row-major 3×3 R."""
+    """The point s_A(-v) - s_B(v) of C = X·A - B, X = (R, p), with the row-major 3×3 R.
+
+    Points of C are (x, y, z, i, j): coordinates [m] and the indices of the vertices of A and B
+    they are the difference of (the warm start keeps these).
+    """
     # A's support in direction -v, searched in A's frame along -Rᵀv.
     i = _argmax(
         A,
@@ -114,13 +165,7 @@ def _support(A, R, p, B, v):
         -(R[1] * v[0] + R[4] * v[1] + R[7] * v[2]),
         -(R[2] * v[0] + R[5] * v[1] + R[8] * v[2]),
     )
-    j = _argmax(B, v[0], v[1], v[2])
-    a0, a1, a2 = A[i, 0], A[i, 1], A[i, 2]
-    return (
-        R[0] * a0 + R[1] * a1 + R[2] * a2 + p[0] - B[j, 0],
-        R[3] * a0 + R[4] * a1 + R[5] * a2 + p[1] - B[j, 1],
-        R[6] * a0 + R[7] * a1 + R[8] * a2 + p[2] - B[j, 2],
-    )
+    return _point(A, R, p, B, i, _argmax(B, v[0], v[1], v[2]))
 
 
 @njit
@@ -134,9 +179,9 @@ def _segment(a, b):
     ll = _dot(ab, ab)
     t = -_dot(a, ab)
     if t >= ll:
-        return 1, b, b, b
+        return 1, b, b, _xyz(b)
     if t <= 0.0:
-        return 1, a, a, a
+        return 1, a, a, _xyz(a)
     lam = t / ll
     return 2, a, b, (a[0] + lam * ab[0], a[1] + lam * ab[1], a[2] + lam * ab[2])
 
@@ -162,7 +207,7 @@ def _triangle(a, b, c):
     # The origin projects beyond the edges opposite the non-positive coordinates: the closest
     # point lies on one of them.
     best = math.inf
-    count, s0, s1, v = 1, c, c, c
+    count, s0, s1, v = 1, c, c, _xyz(c)
     if ua <= 0.0:
         m, t0, t1, w = _segment(b, c)
         if _dot(w, w) < best:
@@ -200,7 +245,7 @@ def _tetrahedron(a, b, c, d):
         if ua > 0.0 and ub > 0.0 and uc > 0.0 and ud > 0.0:
             return True, 4, a, b, c, _ORIGIN
     best = math.inf
-    count, s0, s1, s2, v = 1, d, d, d, d
+    count, s0, s1, s2, v = 1, d, d, d, _xyz(d)
     if ua <= 0.0:
         m, t0, t1, t2, w = _triangle(b, c, d)
         if _dot(w, w) < best:
@@ -221,20 +266,27 @@ def _tetrahedron(a, b, c, d):
 
 
 @njit
-def _gjk(A, R, p, B, d):
-    """GJK on C = X·A - B from the search direction d (a nonzero vector, roughly from B to A).
+def _gjk(A, R, p, B, count, s0, s1, s2):
+    """GJK on C = X·A - B from the simplex (s0, s1, s2)[:count] of points of C.
 
-    Returns (distance, v): the distance as in the module's contract and the last closest point
-    v of C (the separating direction, from B toward A).
+    Returns (distance, v, iterations, count, s0, s1, s2): the distance as in the module's
+    contract, the last closest point v of C (the separating vector, from B toward A), the
+    support calls made and the last simplex.
     """
-    # The simplex starts as the support point of C in direction -d.
-    v = _support(A, R, p, B, d)
-    count, s0, s1, s2 = 1, v, v, v
+    if count == 1:
+        v = _xyz(s0)
+    elif count == 2:
+        count, s0, s1, v = _segment(s0, s1)
+        s2 = s1
+    else:
+        count, s0, s1, s2, v = _triangle(s0, s1, s2)
     lower = 0.0
-    for _ in range(MAX_ITERATIONS):
+    iterations = 0
+    while iterations < MAX_ITERATIONS:
         vv = _dot(v, v)
         if vv <= TOUCH_TOL * TOUCH_TOL:
-            return OVERLAP, v
+            return OVERLAP, v, iterations, count, s0, s1, s2
+        iterations += 1
         w = _support(A, R, p, B, v)
         vw = _dot(v, w)
         norm = math.sqrt(vv)
@@ -242,7 +294,8 @@ def _gjk(A, R, p, B, d):
             lower = vw / norm
         if vv - vw <= (ABS_TOL + REL_TOL * norm) * norm:
             break  # |v| - v·w/|v| within tolerance
-        if w == s0 or (count > 1 and w == s1) or (count > 2 and w == s2):
+        x = _xyz(w)
+        if x == _xyz(s0) or (count > 1 and x == _xyz(s1)) or (count > 2 and x == _xyz(s2)):
             break  # no new point: converged to rounding
         if count == 1:
             count, s0, s1, u = _segment(s0, w)
@@ -251,14 +304,41 @@ def _gjk(A, R, p, B, d):
             count, s0, s1, s2, u = _triangle(s0, s1, w)
         else:
             inside, count, s0, s1, s2, u = _tetrahedron(s0, s1, s2, w)
-            if inside:
-                return OVERLAP, v
+            if inside:  # the origin is inside (s0, s1, s2, w); keep the old triangle
+                return OVERLAP, v, iterations, 3, s0, s1, s2
         if _dot(u, u) >= vv:
             break  # no progress: converged to rounding
         v = u
     if _dot(v, v) <= TOUCH_TOL * TOUCH_TOL:
-        return OVERLAP, v
-    return lower, v
+        return OVERLAP, v, iterations, count, s0, s1, s2
+    return lower, v, iterations, count, s0, s1, s2
+
+
+@njit
+def _start(A, R, p, B):
+    """A first search direction: X·A[0] - B[0] (a point of C), or x if that is zero."""
+    a0, a1, a2 = A[0, 0], A[0, 1], A[0, 2]
+    d = (
+        R[0] * a0 + R[1] * a1 + R[2] * a2 + p[0] - B[0, 0],
+        R[3] * a0 + R[4] * a1 + R[5] * a2 + p[1] - B[0, 1],
+        R[6] * a0 + R[7] * a1 + R[8] * a2 + p[2] - B[0, 2],
+    )
+    if d == _ORIGIN:
+        return (1.0, 0.0, 0.0)
+    return d
+
+
+@njit
+def _pose(R, p):
+    """(R, p) arrays as the row-major tuple and the vector tuple _support takes."""
+    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2]), (p[0], p[1], p[2])
+
+
+@njit
+def _cold(A, R, p, B):
+    """GJK from the support point of C in the direction of X·A[0] - B[0]."""
+    s = _support(A, R, p, B, _start(A, R, p, B))
+    return _gjk(A, R, p, B, 1, s, s, s)
 
 
 @njit
@@ -273,10 +353,7 @@ def gjk_distance(A, B):
         A lower bound on the distance within ``ABS_TOL + REL_TOL·d`` of it (see the module's
         contract), or -1.0 when the sets overlap or are within ``TOUCH_TOL``.
     """
-    d = (A[0, 0] - B[0, 0], A[0, 1] - B[0, 1], A[0, 2] - B[0, 2])
-    if d == _ORIGIN:
-        d = (1.0, 0.0, 0.0)
-    return _gjk(A, _IDENTITY, _ORIGIN, B, d)[0]
+    return _cold(A, _IDENTITY, _ORIGIN, B)[0]
 
 
 @njit
@@ -292,14 +369,47 @@ def gjk_distance_transformed(A_local, R, p, B):
     Returns:
         As :func:`gjk_distance` on the transformed vertices.
     """
-    Rt = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
-    pt = (p[0], p[1], p[2])
-    a0 = A_local[0, 0], A_local[0, 1], A_local[0, 2]
-    d = (
-        Rt[0] * a0[0] + Rt[1] * a0[1] + Rt[2] * a0[2] + pt[0] - B[0, 0],
-        Rt[3] * a0[0] + Rt[4] * a0[1] + Rt[5] * a0[2] + pt[1] - B[0, 1],
-        Rt[6] * a0[0] + Rt[7] * a0[1] + Rt[8] * a0[2] + pt[2] - B[0, 2],
-    )
-    if d == _ORIGIN:
-        d = (1.0, 0.0, 0.0)
-    return _gjk(A_local, Rt, pt, B, d)[0]
+    Rt, pt = _pose(R, p)
+    return _cold(A_local, Rt, pt, B)[0]
+
+
+WARM_START_SIZE = 7
+"""Length of a warm-start array: the simplex size and its (A, B) vertex index pairs."""
+
+
+@njit
+def gjk_distance_warm(A_local, R, p, B, simplex):
+    """:func:`gjk_distance_transformed` started from the simplex the last call of the pair left.
+
+    The simplex is kept as vertex indices, so it is rebuilt exactly at the new pose: for a
+    pose that moved a little since the last query of the same pair (a closing step) it holds
+    the closest features already and GJK needs one or two support scans instead of ~10.
+
+    Args:
+        A_local, R, p, B: as in :func:`gjk_distance_transformed`.
+        simplex: (WARM_START_SIZE,) int64, in and out: [count, i0, j0, i1, j1, i2, j2], the
+            last simplex's size (1-3) and the indices of its points' vertices in A_local and B;
+            zeros (or anything invalid) for a cold start. Overwritten with this call's.
+
+    Returns:
+        As :func:`gjk_distance_transformed`.
+    """
+    Rt, pt = _pose(R, p)
+    count = simplex[0]
+    valid = 1 <= count <= 3
+    for k in range(1, 2 * count + 1 if valid else 1, 2):
+        if not (0 <= simplex[k] < A_local.shape[0] and 0 <= simplex[k + 1] < B.shape[0]):
+            valid = False
+    if valid:
+        s0 = _point(A_local, Rt, pt, B, simplex[1], simplex[2])
+        s1 = _point(A_local, Rt, pt, B, simplex[3], simplex[4]) if count > 1 else s0
+        s2 = _point(A_local, Rt, pt, B, simplex[5], simplex[6]) if count > 2 else s1
+        result = _gjk(A_local, Rt, pt, B, count, s0, s1, s2)
+    else:
+        result = _cold(A_local, Rt, pt, B)
+    distance, _, _, count, s0, s1, s2 = result
+    simplex[0] = count
+    simplex[1], simplex[2] = s0[3], s0[4]
+    simplex[3], simplex[4] = s1[3], s1[4]
+    simplex[5], simplex[6] = s2[3], s2[4]
+    return distance
