@@ -14,6 +14,8 @@ The safety contract (a returned distance never exceeds the truth by more than 1e
 checked on every pair against the certified lower bound.
 """
 
+import itertools
+
 import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import Quaternion
@@ -53,6 +55,8 @@ def _lower_bound(A, B, u):
 
 def certified(A, B):
     """(lower, upper) bounds on the distance between conv(A) and conv(B), from an SOCP."""
+    centre = B.mean(axis=0)  # the distance in coordinates centred on B: better conditioned
+    A, B = A - centre, B - centre
     na, nb = len(A), len(B)
     prog = MathematicalProgram()
     lam = prog.NewContinuousVariables(na, "lam")
@@ -88,43 +92,154 @@ def certified(A, B):
         return lower, upper
 
     lower, upper = pair_bounds(raw)
-    # Polish: the KKT system of the least-squares problem on a candidate support (the
-    # solution's, or the vertices within rounding of the supporting planes normal to the best
-    # direction so far). A polished pair bounds from above only if it is feasible; its
-    # direction always gives a lower bound.
-    gap = M @ raw
-    for support in range(4):
-        if support == 0:
-            support = np.flatnonzero(raw > 1e-7 * raw.max())
-        else:
-            if np.linalg.norm(gap) == 0:
+    # Polish: the least-squares problem on a candidate support (the solution's, or the
+    # vertices near the supporting planes normal to the best direction so far), as min over
+    # affine weights of ‖(a0 - b0) + Σ λ_i (a_i - a0) - Σ μ_j (b_j - b0)‖ = ‖base + D w‖.
+    # Lower bounds come from its residual's direction and from the normals of the spans of
+    # both supports and of each (exact to rounding for parallel faces and for a vertex on a
+    # face, however small the gap); upper bounds from its weights when they are feasible.
+    scale = np.abs(A).max() + np.abs(B).max()
+    for tol in (None, 1e-5, 1e-7, 1e-9, 1e-11):
+        gap = M @ raw
+        for _ in range(1 if tol is None else 3):
+            if tol is None:
+                ia, ib = np.flatnonzero(raw[:na] > 1e-7 * raw.max()), np.flatnonzero(raw[na:] > 1e-7 * raw.max())
+            else:
+                if np.linalg.norm(gap) == 0:
+                    break
+                u = gap / np.linalg.norm(gap)
+                da, db = A @ u, B @ u
+                ia = np.flatnonzero(da <= da.min() + tol * scale)
+                ib = np.flatnonzero(db >= db.max() - tol * scale)
+            if not len(ia) or not len(ib):
                 break
-            u = gap / np.linalg.norm(gap)
-            da, db = A @ u, B @ u
-            tol = 1e-9 * (1 + np.abs(da).max() + np.abs(db).max())
-            support = np.concatenate([np.flatnonzero(da <= da.min() + tol), na + np.flatnonzero(db >= db.max() - tol)])
-        ia = support[support < na]
-        k = len(support)
-        if not 0 < len(ia) < k:
-            continue
-        Ms = M[:, support]
-        E = np.zeros((2, k))
-        E[0, : len(ia)] = 1.0
-        E[1, len(ia):] = 1.0
-        kkt = np.block([[2 * Ms.T @ Ms, E.T], [E, np.zeros((2, 2))]])
-        rhs = np.concatenate([np.zeros(k), [1.0, 1.0]])
-        z = np.zeros(na + nb)
-        z[support] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][:k]
-        gap = M @ z
-        if np.linalg.norm(gap) > 0:
-            lower = max(lower, _lower_bound(A, B, gap / np.linalg.norm(gap)))
-        if z.min() >= -1e-12:
-            upper = min(upper, pair_bounds(z)[1])
+            D = np.hstack([(A[ia[1:]] - A[ia[0]]).T, -(B[ib[1:]] - B[ib[0]]).T])
+            base = A[ia[0]] - B[ib[0]]
+            w = np.linalg.lstsq(D, -base, rcond=None)[0] if D.shape[1] else np.zeros(0)
+            gap = base + D @ w
+            directions = [gap]
+            for span in (D, D[:, : len(ia) - 1], D[:, len(ia) - 1:]):  # both sets', A's, B's
+                if span.shape[1] >= 2:
+                    normal = np.linalg.svd(span)[0][:, -1]
+                    directions.append(normal if normal @ gap >= 0 else -normal)
+            for g in directions:
+                if np.linalg.norm(g) > 0:
+                    lower = max(lower, _lower_bound(A, B, g / np.linalg.norm(g)))
+            la = np.concatenate([[1 - w[: len(ia) - 1].sum()], w[: len(ia) - 1]])
+            mb = np.concatenate([[1 - w[len(ia) - 1:].sum()], w[len(ia) - 1:]])
+            if la.min() >= -1e-12 and mb.min() >= -1e-12:
+                z = np.zeros(na + nb)
+                z[ia], z[na + ib] = la, mb
+                upper = min(upper, pair_bounds(z)[1])
     return lower, upper
 
 
-def _check_certified(A, B, tight=1e-12):
-    """Compares gjk_distance with the certified bracket; returns (distance, lower, upper)."""
+def _point_segment(P, S0, S1):
+    """Distances from points P (k, 3) to segments [S0, S1] (k, 3), row by row."""
+    d = S1 - S0
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", P - S0, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(P - S0 - t[:, None] * d, axis=1)
+
+
+def _point_triangle(P, T0, T1, T2):
+    """Distances from points P (k, 3) to triangles (T0, T1, T2) (k, 3), row by row."""
+    edges = np.minimum.reduce([_point_segment(P, T0, T1), _point_segment(P, T1, T2), _point_segment(P, T2, T0)])
+    n = np.cross(T1 - T0, T2 - T0)
+    nn = np.einsum("ij,ij->i", n, n)
+    # inside when P's projection is on the inner side of all three edges
+    # the plane distance only where the normal is well defined (smallest angle > 1e-6 rad)
+    inside = nn > 1e-12 * np.einsum("ij,ij->i", T1 - T0, T1 - T0) * np.einsum("ij,ij->i", T2 - T0, T2 - T0)
+    for a, b in ((T0, T1), (T1, T2), (T2, T0)):
+        inside &= np.einsum("ij,ij->i", np.cross(b - a, P - a), n) >= 0
+    plane = np.abs(np.einsum("ij,ij->i", P - T0, n)) / np.sqrt(np.where(nn > 0, nn, 1.0))
+    return np.where(inside, np.minimum(plane, edges), edges)
+
+
+def _segment_segment(P0, P1, Q0, Q1):
+    """Distances between segments [P0, P1] and [Q0, Q1] (k, 3), row by row.
+
+    The closest parameters of the two lines clamped to the segments (Ericson, Real-Time
+    Collision Detection §5.1.9), then the distance between those points: any parameters give
+    a distance at or above the truth, so nearly parallel segments cannot come out too close.
+    """
+    ends = np.minimum.reduce([_point_segment(P0, Q0, Q1), _point_segment(P1, Q0, Q1),
+                              _point_segment(Q0, P0, P1), _point_segment(Q1, P0, P1)])
+    d1, d2, r = P1 - P0, Q1 - Q0, P0 - Q0
+    a, e, b = (np.einsum("ij,ij->i", x, y) for x, y in ((d1, d1), (d2, d2), (d1, d2)))
+    c, f = np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
+    den = a * e - b * b
+    ok = (den > 0) & (a > 0) & (e > 0)
+    s = np.clip(np.where(ok, (b * f - c * e) / np.where(ok, den, 1.0), 0.0), 0.0, 1.0)
+    t = (b * s + f) / np.where(e > 0, e, 1.0)
+    low, high = t < 0, t > 1
+    t = np.clip(t, 0.0, 1.0)
+    s = np.where(low, np.clip(-c / np.where(a > 0, a, 1.0), 0, 1), s)
+    s = np.where(high, np.clip((b - c) / np.where(a > 0, a, 1.0), 0, 1), s)
+    inner = np.linalg.norm(P0 + s[:, None] * d1 - Q0 - t[:, None] * d2, axis=1)
+    return np.minimum(np.where(ok, inner, np.inf), ends)
+
+
+def _features(P):
+    """Triangles and edges covering conv(P)'s boundary: all of them for small sets."""
+    n = len(P)
+    if n <= 12:
+        tri = np.array(list(itertools.combinations(range(n), 3)), int).reshape(-1, 3)
+    else:
+        tri = ConvexHull(P).simplices
+    edges = np.unique(np.sort(np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1), axis=0)
+    if n == 2:
+        edges = np.array([[0, 1]])
+    return tri, edges
+
+
+def brute_force(A, B):
+    """The distance between disjoint conv(A) and conv(B) by enumerating feature pairs.
+
+    Closest points of disjoint polytopes can be taken vertex–triangle, triangle–vertex or
+    edge–edge; each distance is a closed form (plane, line or point distance), exact to
+    rounding also for parallel faces. Not meaningful for overlapping sets.
+    """
+    centre = B.mean(axis=0)
+    A, B = A - centre, B - centre
+    best = np.linalg.norm(A[:, None, :] - B[None, :, :], axis=2).min()
+    for P, Q in ((A, B), (B, A)):
+        tri, _ = _features(Q)
+        if len(tri):
+            i, k = np.meshgrid(np.arange(len(P)), np.arange(len(tri)), indexing="ij")
+            i, k = i.ravel(), k.ravel()
+            best = min(best, _point_triangle(P[i], Q[tri[k, 0]], Q[tri[k, 1]], Q[tri[k, 2]]).min())
+    ea, eb = _features(A)[1], _features(B)[1]
+    if len(ea) and len(eb):
+        i, k = np.meshgrid(np.arange(len(ea)), np.arange(len(eb)), indexing="ij")
+        i, k = i.ravel(), k.ravel()
+        best = min(best, _segment_segment(A[ea[i, 0]], A[ea[i, 1]], B[eb[k, 0]], B[eb[k, 1]]).min())
+    for P, Q in ((A, B), (B, A)):  # a vertex against an edge (sets of two points have no triangle)
+        _, e = _features(Q)
+        if len(e):
+            i, k = np.meshgrid(np.arange(len(P)), np.arange(len(e)), indexing="ij")
+            best = min(best, _point_segment(P[i.ravel()], Q[e[k.ravel(), 0]], Q[e[k.ravel(), 1]]).min())
+    return float(best)
+
+
+def _below_allowed(A, B, exact):
+    """How far below the exact distance gjk may land: ABS_TOL + REL_TOL·d, plus the rounding of
+    its direction, ε·r/d (r: the coordinates' magnitude), times the sets' extent L."""
+    r = max(np.abs(A).max(), np.abs(B).max())
+    L = np.ptp(np.vstack([A, B]), axis=0).max()
+    return 1e-12 + 1e-10 * exact + 4 * np.finfo(float).eps * r * L / exact
+
+
+def _check_against_brute_force(d, A, B):
+    """The contract against the exact distance: at most SAFE above it, within tolerance below."""
+    exact = brute_force(A, B)
+    assert d >= 0 and d <= exact + SAFE, (d, exact, d - exact)
+    assert d >= exact - _below_allowed(A, B, exact), (d, exact, d - exact, _below_allowed(A, B, exact))
+    return exact
+
+
+def _check(A, B, tight=1e-12):
+    """Compares gjk_distance with both references; returns (distance, lower, upper)."""
     d = gjk_distance(A, B)
     lower, upper = certified(A, B)
     assert d <= max(upper, 0.0) + SAFE, (d, lower, upper)
@@ -134,11 +249,13 @@ def _check_certified(A, B, tight=1e-12):
             assert d <= 1e-12, (d, lower, upper)
         elif lower > 1e-12:
             assert d >= 0 and _agree(d, upper), (d, lower, upper)
+    if lower > 1e-9:  # disjoint beyond doubt
+        _check_against_brute_force(d, A, B)
     return d, lower, upper
 
 
 # ---------------------------------------------------------------------------------------------
-# Small random sets, degenerate ones included, against the certified reference
+# Small random sets, degenerate ones included, against both references
 
 def _random_set(rng, kind, scale):
     n = int(rng.integers(1, 9))
@@ -159,14 +276,14 @@ KINDS = ("general", "collinear", "coplanar", "point", "duplicates")
 
 
 @pytest.mark.parametrize("kind", KINDS)
-def test_small_sets_match_the_certified_distance(kind):
+def test_small_sets_match_the_references(kind):
     rng = np.random.default_rng(KINDS.index(kind))
     checked = overlapping = 0
     for _ in range(120):
         scale = 10.0 ** rng.uniform(-3, 0.3)  # 1 mm .. 2 m
         A = _random_set(rng, kind, scale)
         B = _random_set(rng, rng.choice(KINDS), scale) + rng.normal(size=3) * scale * rng.uniform(0, 3)
-        d, lower, upper = _check_certified(A, B)
+        d, lower, upper = _check(A, B)
         checked += upper - lower <= 1e-12
         overlapping += d < 0
         if d < 0:
@@ -182,7 +299,7 @@ def test_coplanar_sets_in_one_plane():
         basis = np.linalg.qr(rng.normal(size=(3, 3)))[0][:2]
         A = rng.normal(size=(6, 2)) @ basis
         B = (rng.normal(size=(6, 2)) + rng.normal(size=2) * 2) @ basis
-        d, lower, upper = _check_certified(np.ascontiguousarray(A), np.ascontiguousarray(B))
+        d, lower, upper = _check(np.ascontiguousarray(A), np.ascontiguousarray(B))
         signs.add(d < 0)
     assert signs == {True, False}
 
@@ -233,6 +350,94 @@ def test_touching_and_overlapping_boxes():
         B = np.ascontiguousarray(cube @ R.T + p)
         assert gjk_distance(np.ascontiguousarray(touching @ R.T + p), B) <= 1e-12
         assert gjk_distance(np.ascontiguousarray(overlapping @ R.T + p), B) == -1.0
+
+
+def _rotation_about(axis, angle):
+    axis = axis / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+@pytest.mark.parametrize("tilt", [0.0, 1e-12, 1e-9, 1e-6, 1e-4, 1e-2])
+def test_nearly_parallel_box_faces_match_brute_force(tilt):
+    """A finger face tilted by `tilt` [rad] over a cube face, gaps 0.1 µm .. 1 mm, 1 m off the origin."""
+    rng = np.random.default_rng(17)
+    cube = _box(np.full(3, 0.03))
+    finger = _box(np.array([0.005, 0.01, 0.025]))
+    for gap in (1e-7, 1e-5, 1e-3):
+        for _ in range(10):
+            Q = _rotation_about(rng.normal(size=3), tilt)
+            A = finger @ Q.T + [0.035 + gap + 0.03 * np.sin(tilt), *rng.uniform(-0.02, 0.02, size=2)]
+            R, p = _random_rotation(rng).matrix(), rng.uniform(-1, 1, size=3)
+            A, B = np.ascontiguousarray(A @ R.T + p), np.ascontiguousarray(cube @ R.T + p)
+            _check_against_brute_force(gjk_distance(A, B), A, B)
+            _check_against_brute_force(gjk_distance(B, A), B, A)
+
+
+def test_parallel_box_edges_match_brute_force():
+    """Two boxes turned 45° about z: vertical edges facing each other, parallel."""
+    rng = np.random.default_rng(19)
+    turn = _rotation_about(np.array([0.0, 0.0, 1.0]), np.pi / 4)
+    A0 = _box(np.array([0.01, 0.01, 0.03])) @ turn.T
+    B0 = _box(np.array([0.02, 0.02, 0.02])) @ turn.T
+    for gap in (1e-7, 1e-5, 1e-3, 1e-2):
+        for _ in range(10):
+            B1 = B0 + [(0.01 + 0.02) * np.sqrt(2) + gap, 0.0, rng.uniform(-0.02, 0.02)]
+            R = _random_rotation(rng).matrix()
+            A, B = np.ascontiguousarray(A0 @ R.T), np.ascontiguousarray(B1 @ R.T)
+            exact = _check_against_brute_force(gjk_distance(A, B), A, B)
+            assert abs(exact - gap) <= 1e-15 + 1e-12 * gap
+
+
+def test_a_millimetre_box_near_a_two_metre_hull():
+    """Scale ratio 2000, 300-vertex hull, gaps 0.1 µm .. 1 cm found by bisection."""
+    rng = np.random.default_rng(23)
+    points = rng.normal(size=(900, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    hull = points[ConvexHull(points).vertices][:300]
+    hull = np.ascontiguousarray(hull[ConvexHull(hull).vertices])  # radius 1 m
+    for _ in range(30):
+        small = _box(np.full(3, 0.0005)) @ _random_rotation(rng).matrix().T
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        gap = 10 ** rng.uniform(-7, -2)
+        lo, hi = 0.0, 3.0
+        for _ in range(80):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if gjk_distance(small + mid * u, hull) < gap else (lo, mid)
+        A = np.ascontiguousarray(small + hi * u)
+        exact = _check_against_brute_force(gjk_distance(A, hull), A, hull)
+        assert abs(exact - gap) <= 1e-6 * gap  # the bisection found the gap asked for
+
+
+@pytest.mark.parametrize("thickness", [0.0, 1e-12, 1e-9, 1e-6])
+def test_slivers_match_brute_force(thickness):
+    """Nearly flat point sets (5 cm wide, `thickness` [m] thick) in crossing planes."""
+    rng = np.random.default_rng(29)
+    done = 0
+    for _ in tries(lambda: done < 20):
+        A = rng.normal(size=(8, 3)) * [0.05, 0.05, thickness] @ _random_rotation(rng).matrix().T
+        B = rng.normal(size=(8, 3)) * [0.05, thickness, 0.05] + rng.normal(size=3) * 0.05
+        A, B = np.ascontiguousarray(A), np.ascontiguousarray(B)
+        lower, upper = certified(A, B)
+        if lower <= 1e-9:
+            continue  # overlapping: the small-set tests cover those
+        _check_against_brute_force(gjk_distance(A, B), A, B)
+        done += 1
+
+
+def test_small_sets_far_from_the_origin():
+    """Millimetre sets 2 m from the origin: the tolerances are absolute, rounding is not."""
+    rng = np.random.default_rng(31)
+    done = 0
+    for _ in tries(lambda: done < 50):
+        offset = rng.normal(size=3) * 2
+        A = np.ascontiguousarray(rng.normal(size=(10, 3)) * 0.001 + offset)
+        B = np.ascontiguousarray(rng.normal(size=(10, 3)) * 0.001 + offset + rng.normal(size=3) * 0.004)
+        if certified(A, B)[0] <= 1e-9:
+            continue
+        _check_against_brute_force(gjk_distance(A, B), A, B)
+        done += 1
 
 
 def _random_rotation(rng):
