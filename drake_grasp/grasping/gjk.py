@@ -25,14 +25,25 @@ decreasing (converged to rounding), or after ``MAX_ITERATIONS``.
 Contract (what conservative advancement relies on):
 
 * disjoint sets: the value returned is the best lower bound v·w/|v| seen, clipped at 0. It never
-  exceeds the true distance (up to the rounding of a dot product, ~1e-16 m at metre scale);
-  on convergence it is within ``ABS_TOL + REL_TOL·d`` of it (polytopes converge exactly in a
-  few iterations: 1e-12 m + 1e-10·d). On the iteration cap it is still a lower bound.
+  exceeds the true distance d (up to the rounding of a dot product, ~1e-16 m at metre scale).
+  On convergence it is within ``ABS_TOL + REL_TOL·d`` (1e-12 m + 1e-10·d) of d, plus the
+  rounding of the direction v: its points carry ε·r of rounding (r the coordinates' size), so
+  its direction is off by ~ε·r/d and the bound can fall short by ~ε·r·L/d (L the sets'
+  extent): 3e-12 m for 5 cm boxes with parallel edges 0.1 µm apart, under 1e-13 m at the
+  closing loop's gaps (≥ 10 µm). On the iteration cap it is still a lower bound.
 * overlapping sets, or sets closer than ``TOUCH_TOL`` (1e-12 m): ``OVERLAP`` (-1.0).
+
+Warm start: :func:`gjk_distance_warm` keeps the last simplex of a pair as vertex indices and
+rebuilds it at the new pose, so a small motion costs one or two support scans.
 
 Inputs are not validated here (the callers do it once, outside the hot loop): vertex arrays are
 (n, 3) float64, n ≥ 1, finite; duplicate, coplanar and collinear vertices are fine. Lengths in
-[m]; the tolerances are absolute, sized for objects of 1 mm to 2 m near the origin.
+[m]; the tolerances are absolute, sized for objects of 1 mm to 2 m within a few metres of the
+origin (express both sets in the object's frame, not a far-off world frame).
+
+Compiled callers: numba's cache does not notice changes to functions of another file it
+inlined (numba#1833), so a caller cached with ``cache=True`` keeps the GJK it was compiled with
+until its own file changes or the cache (:data:`drake_grasp.compiled.CACHE_DIR`) is cleared.
 """
 
 from __future__ import annotations
