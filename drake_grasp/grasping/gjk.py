@@ -67,7 +67,7 @@ __all__ = [
 OVERLAP = -1.0
 """Returned when the sets overlap or are closer than ``TOUCH_TOL``."""
 TOUCH_TOL = 1e-12
-"""[m] An upper bound on the distance at or below which the sets count as touching."""
+"""[m] When the upper bound |v| on the distance falls to this, the sets count as touching."""
 ABS_TOL = 1e-12
 """[m] Absolute part of the gap between upper and lower bound at which GJK stops."""
 REL_TOL = 1e-10
