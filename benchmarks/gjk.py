@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -37,7 +38,10 @@ from scipy.spatial import ConvexHull
 
 from drake_grasp.compiled import njit
 from drake_grasp.grasping import gjk
-from trees import commit_of, dirty
+from trees import ROOT, commit_of, dirty
+
+sys.path.insert(0, str(ROOT / "tests"))
+from test_gjk import brute_force  # noqa: E402  (the exact reference the tests use)
 
 RESULTS = Path(__file__).resolve().parent / "results" / "gjk.md"
 FINGER_HALF = np.array([0.005, 0.01, 0.025])  # [m]
@@ -242,12 +246,17 @@ def main(argv=None) -> int:
         warm_calls = warm_support_calls(finger, TR, Tp, B, args.steps)
         sg, sg_d = scene_graph_per_call(Box(*(2 * FINGER_HALF)), shape_b, R, p, args.repeats)
         agree = np.abs(ours - sg_d) <= 1e-9 + 1e-9 * np.abs(sg_d)
+        # Where they disagree, the exact distance (brute force over feature pairs) arbitrates.
+        exact = np.array([brute_force(np.ascontiguousarray(finger @ R[k].T + p[k]), B) for k in np.flatnonzero(~agree)])
+        ours_err = float(np.max(np.abs(ours[~agree] - exact))) if len(exact) else 0.0
+        sg_over = float(np.max(sg_d[~agree] - exact)) if len(exact) else 0.0
         cases.append((name, n, compiled, python, iterations, traj_cold, traj_warm, warm_calls, warm_diff, sg,
-                      int(agree.sum()), float(np.max(sg_d - ours))))
+                      int(agree.sum()), ours_err, sg_over))
         print(f"{name}: compiled {1e6 * compiled:.3f} µs, from Python {1e6 * python:.3f} µs, "
               f"{iterations:.2f} support calls; trajectory cold {1e6 * traj_cold:.3f} µs, warm "
               f"{1e6 * traj_warm:.3f} µs ({warm_calls:.2f} support calls, max |cold - warm| {warm_diff:.1e} m); SceneGraph {1e6 * sg:.3f} µs "
-              f"({sg / compiled:.0f}×); agree on {agree.sum()}/{n}, max SceneGraph - ours {np.max(sg_d - ours):.1e} m",
+              f"({sg / compiled:.0f}×); agree on {agree.sum()}/{n}; where not, ours - exact ≤ {ours_err:.1e} m, "
+              f"SceneGraph - exact ≤ {sg_over:.1e} m",
               flush=True)
     load_after = os.getloadavg()
     lines = [
@@ -265,17 +274,20 @@ def main(argv=None) -> int:
         f"{args.steps} steps, the cold call vs `gjk_distance_warm` keeping the simplex between steps "
         "(its support calls counted on the steps after the first); *SceneGraph*: `ComputeSignedDistancePairClosestPoints` (Box and Convex on "
         "free bodies), the query alone, at the same poses; *agree*: poses where the two distances "
-        "agree to 1e-9 m + 1e-9·d.",
+        "agree to 1e-9 m + 1e-9·d; on the others the exact distance (brute force over vertex–triangle "
+        "and edge–edge pairs, `tests/test_gjk.py`) arbitrates: the last two columns are the largest "
+        "|ours − exact| and SceneGraph − exact there.",
         "",
         "| pair | poses | compiled [µs] | from Python [µs] | support calls | trajectory cold [µs] | "
         "trajectory warm [µs] | warm support calls | max abs(cold − warm) [m] | SceneGraph [µs] | "
-        "SceneGraph / compiled | agree | max SceneGraph − ours [m] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "SceneGraph / compiled | agree | where not: max abs(ours − exact) [m] | max SceneGraph − exact [m] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, n, compiled, python, iterations, tc, tw, wc, wd, sg, agree, worst in cases:
+    for name, n, compiled, python, iterations, tc, tw, wc, wd, sg, agree, ours_err, sg_over in cases:
         lines.append(
             f"| {name} | {n} | {1e6 * compiled:.3f} | {1e6 * python:.3f} | {iterations:.2f} | {1e6 * tc:.3f} | "
-            f"{1e6 * tw:.3f} | {wc:.2f} | {wd:.1e} | {1e6 * sg:.3f} | {sg / compiled:.1f} | {agree}/{n} | {worst:.1e} |"
+            f"{1e6 * tw:.3f} | {wc:.2f} | {wd:.1e} | {1e6 * sg:.3f} | {sg / compiled:.1f} | {agree}/{n} | "
+            f"{ours_err:.1e} | {sg_over:.1e} |"
         )
     RESULTS.write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS}")
