@@ -1,17 +1,20 @@
-"""drake_grasp.grasping.gjk against Drake's SceneGraph and against a certified convex program.
+"""drake_grasp.grasping.gjk against Drake's SceneGraph, a certified convex program and brute force.
 
-Two independent references:
+Three independent references:
 
 * ``certified``: the distance as the second-order cone program min ‖Aᵀλ - Bᵀμ‖ over the two
-  simplices (Drake's MathematicalProgram, Clarabel), polished by an exact least-squares solve
-  on the solution's support, and bracketed by a certificate: the upper bound is ‖x - y‖ of the
-  polished pair, the lower bound min_i u·a_i - max_j u·b_j for u the unit vector along x - y
-  (valid for any u). The truth lies in [lower, upper]; we use it where the bracket is tight.
+  simplices (Drake's MathematicalProgram, Clarabel), polished by least squares on the
+  solution's support, and bracketed by a certificate: the upper bound is ‖x - y‖ of a feasible
+  pair, the lower bound min_i u·a_i - max_j u·b_j for a unit vector u (valid for any u). The
+  truth lies in [lower, upper]; where the bracket is tight it is known.
+* ``brute_force``: for disjoint sets, the least vertex–triangle, triangle–vertex and edge–edge
+  distance in closed form: exact to rounding, also for (nearly) parallel faces and edges at
+  tiny gaps, where the SOCP's bracket is loose.
 * SceneGraph's ``ComputeSignedDistancePairClosestPoints`` on ``Box`` and ``Convex`` geometries
-  of free bodies at random poses (FCL's GJK).
+  of free bodies at random poses (FCL's GJK); where it disagrees, the two above arbitrate.
 
 The safety contract (a returned distance never exceeds the truth by more than 1e-12 m) is
-checked on every pair against the certified lower bound.
+checked on every pair whose truth is known.
 """
 
 import itertools
@@ -29,11 +32,13 @@ from scipy.spatial import ConvexHull
 
 from conftest import tries
 from drake_grasp.compiled import njit
+from drake_grasp.errors import InputError
 from drake_grasp.grasping.gjk import (
     WARM_START_SIZE,
     gjk_distance,
     gjk_distance_transformed,
     gjk_distance_warm,
+    vertex_array,
 )
 
 SAFE = 1e-12  # [m] the most a returned distance may exceed the truth
@@ -42,6 +47,21 @@ AGREE_ABS, AGREE_REL = 1e-9, 1e-9  # [m], [-] agreement with a reference
 
 def _agree(d, ref):
     return abs(d - ref) <= AGREE_ABS + AGREE_REL * abs(ref)
+
+
+def _box(half):
+    return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * half
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    return RotationMatrix(Quaternion(q / np.linalg.norm(q)))
+
+
+def _rotation_about(axis, angle):
+    axis = axis / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
 # ---------------------------------------------------------------------------------------------
@@ -315,11 +335,7 @@ def test_a_point_inside_and_on_a_box():
 
 
 # ---------------------------------------------------------------------------------------------
-# Boxes: parallel faces, the closing loop's common case
-
-def _box(half):
-    return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * half
-
+# Boxes (parallel faces: the closing loop's common case) and other hard cases
 
 @pytest.mark.parametrize("gap", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1])
 def test_parallel_box_faces(gap):
@@ -350,12 +366,6 @@ def test_touching_and_overlapping_boxes():
         B = np.ascontiguousarray(cube @ R.T + p)
         assert gjk_distance(np.ascontiguousarray(touching @ R.T + p), B) <= 1e-12
         assert gjk_distance(np.ascontiguousarray(overlapping @ R.T + p), B) == -1.0
-
-
-def _rotation_about(axis, angle):
-    axis = axis / np.linalg.norm(axis)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
 @pytest.mark.parametrize("tilt", [0.0, 1e-12, 1e-9, 1e-6, 1e-4, 1e-2])
@@ -438,11 +448,6 @@ def test_small_sets_far_from_the_origin():
             continue
         _check_against_brute_force(gjk_distance(A, B), A, B)
         done += 1
-
-
-def _random_rotation(rng):
-    q = rng.normal(size=4)
-    return RotationMatrix(Quaternion(q / np.linalg.norm(q)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -596,7 +601,7 @@ def _closing_sweep(A, R, p, B, simplex, out_warm, out_cold):
         out_cold[k] = gjk_distance_transformed(A, R[k], p[k], B)
 
 
-def _sweep_poses(rng, n, start, end):
+def _sweep_poses(n, start, end):
     """n poses from `start` toward `end` (RigidTransforms), rotation and position interpolated."""
     q0 = start.rotation().ToQuaternion().wxyz()
     q1 = end.rotation().ToQuaternion().wxyz()
@@ -623,7 +628,7 @@ def test_warm_start_equals_cold_along_closing_sweeps(scene):
         u0, u1 = rng.normal(size=3), rng.normal(size=3)
         start = RigidTransform(_random_rotation(rng), 2 * reach * u0 / np.linalg.norm(u0))
         end = RigidTransform(_random_rotation(rng), reach * rng.uniform(0.3, 1.2) * u1 / np.linalg.norm(u1))
-        R, p = _sweep_poses(rng, 12, start, end)
+        R, p = _sweep_poses(12, start, end)
         warm, cold = np.empty(len(R)), np.empty(len(R))
         if rng.uniform() < 0.5:
             simplex[:] = 0  # else: the previous pair's simplex, a wrong but valid start
@@ -648,3 +653,12 @@ def test_an_invalid_warm_start_is_a_cold_start(garbage):
     simplex = np.array(garbage, np.int64)
     assert gjk_distance_warm(A, R, p, B, simplex) == gjk_distance_transformed(A, R, p, B)
     assert 1 <= simplex[0] <= 3
+
+
+def test_vertex_array_checks_at_the_boundary():
+    V = vertex_array([[0, 0, 0], [1, 2, 3]])
+    assert V.dtype == np.float64 and V.flags.c_contiguous and V.shape == (2, 3)
+    assert vertex_array(np.zeros((3, 5))[:, :3]).flags.c_contiguous
+    for bad, words in (([], "shape"), (np.zeros((4, 2)), "shape (4, 2)"), ([[0, 0, np.nan]], "1 non-finite")):
+        with pytest.raises(InputError, match=r"link box .*" + words.replace("(", r"\(").replace(")", r"\)")):
+            vertex_array(bad, "link box")

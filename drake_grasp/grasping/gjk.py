@@ -36,8 +36,9 @@ Contract (what conservative advancement relies on):
 Warm start: :func:`gjk_distance_warm` keeps the last simplex of a pair as vertex indices and
 rebuilds it at the new pose, so a small motion costs one or two support scans.
 
-Inputs are not validated here (the callers do it once, outside the hot loop): vertex arrays are
-(n, 3) float64, n ≥ 1, finite; duplicate, coplanar and collinear vertices are fine. Lengths in
+The compiled functions do not validate their inputs (callers do it once, outside the hot loop,
+with :func:`vertex_array`): vertex arrays are (n, 3) float64, C-contiguous, n ≥ 1, finite;
+duplicate, coplanar and collinear vertices are fine. Lengths in
 [m]; the tolerances are absolute, sized for objects of 1 mm to 2 m within a few metres of the
 origin (express both sets in the object's frame, not a far-off world frame).
 
@@ -50,9 +51,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from drake_grasp.compiled import njit
+from drake_grasp.errors import InputError
 
 __all__ = [
+    "vertex_array",
     "gjk_distance",
     "gjk_distance_transformed",
     "gjk_distance_warm",
@@ -80,6 +85,20 @@ MAX_ITERATIONS = 100
 _FLAT = 1e-10
 
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def vertex_array(points, name: str = "vertices") -> np.ndarray:
+    """``points`` as the (n, 3) C-contiguous float64 array the compiled functions take.
+
+    Raises:
+        InputError: not (n, 3) with n ≥ 1, or not finite; the message names ``name``.
+    """
+    V = np.ascontiguousarray(points, dtype=np.float64)
+    if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] < 1:
+        raise InputError(f"{name} must be an (n, 3) array of points with n >= 1, got shape {V.shape}")
+    if not np.isfinite(V).all():
+        raise InputError(f"{name} has {int((~np.isfinite(V)).any(axis=1).sum())} non-finite points; drop or fix them")
+    return V
 _ORIGIN = (0.0, 0.0, 0.0)
 
 
