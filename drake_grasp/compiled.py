@@ -7,14 +7,19 @@ small steps per second whose Python bookkeeping cost more than the geometry itse
 so nothing is built at install time.
 
 Compiled code is cached on disk so that only the first process compiles it (a few seconds).
-The cache goes to ``$NUMBA_CACHE_DIR`` when the user set it, else to ``numba/`` inside
+The cache goes to ``$NUMBA_CACHE_DIR`` when the user set it, else to ``numba/<key>/`` inside
 drake_grasp's own cache (:func:`drake_grasp.objects.default_cache_dir`): numba's default
-writes next to the source, which may be site-packages.
+writes next to the source, which may be site-packages. numba checks a cached function against
+its own file only, not against the compiled functions it calls from other files; the key (a
+hash of every compiled module's source and numba's version) makes a changed kernel a new
+cache entry.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import pathlib
 
 import numba
 
@@ -22,8 +27,23 @@ from drake_grasp.objects import default_cache_dir
 
 __all__ = ["njit", "CACHE_DIR"]
 
+#: The modules with compiled functions (relative to the package).
+_SOURCES = ("compiled.py", "grasping/gjk.py", "grasping/sweep.py")
+
+
+def _key() -> str:
+    h = hashlib.sha256(numba.__version__.encode())
+    root = pathlib.Path(__file__).resolve().parent
+    for name in _SOURCES:
+        try:
+            h.update((root / name).read_bytes())
+        except OSError:
+            h.update(name.encode())
+    return h.hexdigest()[:16]
+
+
 if not os.environ.get("NUMBA_CACHE_DIR"):
-    numba.config.CACHE_DIR = str(default_cache_dir() / "numba")
+    numba.config.CACHE_DIR = str(default_cache_dir() / "numba" / _key())
 CACHE_DIR = numba.config.CACHE_DIR
 
 
