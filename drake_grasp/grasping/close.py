@@ -37,6 +37,11 @@ the joint limit, not beyond the step a link nearer the tip already allows; alway
 3.9 mm reported, 1.0 mm exact; cf. flexible-collision-library/fcl#508), which voids the
 Lipschitz argument for that step. A step that ends in penetration is bisected between the
 last clear value and the penetrating one until the gap is back in [0, tol].
+
+**Where the distances come from.** This module's loop takes every distance from SceneGraph
+(``SimulationConfig(sweep="scenegraph")``). By default the same loop runs compiled
+(:mod:`drake_grasp.grasping.sweep`: :meth:`Closer._compiled`) on the same convex shapes, and
+SceneGraph reads the contacts of the closed hand.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ import pathlib
 
 import numpy as np
 
+from drake_grasp.grasping.sweep import CANDIDATE_MARGIN
 from drake_grasp.grasping.types import ClosedHand
 
 __all__ = ["Closer", "ChainState"]
@@ -147,6 +153,19 @@ class Closer:
         self._follower = {f.joint: f for d in hand.drives for f in d.followers}
         self.joint_names = hand.joint_names
         self.never_meet, self.by_design = self._own_chain_pairs(sim)
+        self.sweep = None
+        self._active, self._active_key, self._hand_candidates = None, None, []
+        self._joint_slots = hand.joint_slots
+        if sim.config.sweep == "compiled":
+            from drake_grasp.grasping.sweep import Sweep
+
+            hand._ensure()
+            sweep = Sweep(self, penetration=_PENETRATION, slack=_SLACK, bolder=_BOLDER)
+            if sweep.unsupported:
+                log.info("hand %r: closing on SceneGraph queries (%s: not representable in the compiled "
+                         "closing)", hand.desc.name, sweep.unsupported)
+            else:
+                self.sweep = sweep
         engine.never = set(self.never_meet) | set(self.by_design)
         if self.by_design:
             log.info("hand %r: %d link pairs overlap within their own closing range by design "
@@ -419,14 +438,16 @@ class Closer:
             hand_pairs: True: check hand pairs in every step; False: never; None: as above.
         """
         engine = self.engine
+        compiled = self.sweep is not None
+        close = self._compiled if compiled else self._close
         if not engine.self_pairs or hand_pairs is False:
-            return self._close(X_OH, preshape, False)
+            return close(X_OH, preshape, False)
         if hand_pairs:
-            return self._close(X_OH, preshape, True)
-        fast = self._close(X_OH, preshape, False)
-        if not engine.hand_contact(self.sim.config.contact_tolerance):
+            return close(X_OH, preshape, True)
+        fast = close(X_OH, preshape, False)
+        if not (self._hands_touch() if compiled else engine.hand_contact(self.sim.config.contact_tolerance)):
             return fast
-        return self._close(X_OH, preshape, True)
+        return close(X_OH, preshape, True)
 
     def _close(self, X_OH: np.ndarray, preshape, pairs: bool) -> ClosedHand:
         """Closes the hand from the open hand at palm pose ``X_OH``, with or without hand pairs.
@@ -576,6 +597,70 @@ class Closer:
         broke = tuple(self.joint_names[j] for st in states for j in sorted(st.detached))
         return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
                           env_contact or env_fingers, steps, broke)
+
+    def _compiled(self, X_OH: np.ndarray, preshape, pairs: bool) -> ClosedHand:
+        """:meth:`_close` with its steps in the compiled loop (:mod:`drake_grasp.grasping.sweep`),
+        hand pairs (``pairs``) in every step; the contacts from SceneGraph at the closed hand.
+        Sets ``_hand_candidates``: the hand pairs the loop found within the contact tolerance
+        there (SceneGraph decides, :meth:`_hands_touch`)."""
+        sim, engine, hand = self.sim, self.engine, self.hand
+        cfg = sim.config
+        tol = cfg.contact_tolerance
+        s_pre = hand.check_preshape(preshape)
+        q0 = hand.open_joints(s_pre, checked=True)
+        pos = sim.open_positions(X_OH, q0)
+        sim.scene.set_positions(pos)  # the scene's context: the open hand
+        active = None
+        if engine.self_pairs:
+            key = tuple(s_pre.tolist())
+            if not engine.open_hand_known(key):
+                engine.use(sim.query_all)
+                engine.sphere_gaps(range(len(engine.geoms)))
+                engine.open_hand(key)
+            if self._active_key != key:  # this preshape's checked hand pairs
+                self._active = np.ones(len(engine.self_pairs), dtype=bool)
+                self._active[list(engine.pair_off)] = False
+                self._active_key = key
+            active = self._active
+        stop_tol = cfg.approach_tolerance
+        q, stops, touched, cand, pair_cand, steps, detached = self.sweep.close(
+            q0, hand.palm_body_pose(X_OH), stop_tol, 0.25 * stop_tol, tol + CANDIDATE_MARGIN,
+            cfg.max_close_steps, active, pairs)
+        pos[self._joint_slots] = q
+        sim.set_close(pos)
+        query = sim.query_close
+        engine.use(query)
+        pair, geoms, ids, n_obj = query.ComputeSignedDistancePairClosestPoints, engine.geoms, engine.fixed_ids, \
+            engine.n_obj
+        found, env_contact = [], False
+        for h, k in cand:  # static geometries first, as _close reads them
+            r = pair(geoms[h], ids[k])
+            if r.distance <= tol:
+                if k < n_obj:
+                    found.append(r)
+                else:
+                    env_contact = True
+        self._hand_candidates = pair_cand
+        contacts = sim.read_contacts(found, query)
+        names, links = self.joint_names, hand.link_names
+        broke = () if detached is None else tuple(names[j] for c in self.chains for j in sorted(c.joints)
+                                                  if detached[j])
+        return ClosedHand(q.copy(), {names[j]: reason for j, reason in stops},
+                          tuple(dict.fromkeys(links[i] for i in touched)), contacts, env_contact, steps, broke)
+
+    def _hands_touch(self) -> bool:
+        """After :meth:`_compiled`: whether two checked hand links are within the contact
+        tolerance, by SceneGraph's distance of the pairs the loop named."""
+        engine, tol = self.engine, self.sim.config.contact_tolerance
+        pair = self.sim.query_close.ComputeSignedDistancePairClosestPoints
+        for i in self._hand_candidates:
+            a, b = engine.self_pairs[i]
+            try:
+                if pair(engine.geoms[a], engine.geoms[b]).distance <= tol:
+                    return True
+            except RuntimeError:  # FCL's GJK on deeply overlapping boxes: in contact anyway
+                return True
+        return False
 
     def _restart(self, st: ChainState, q: list, gaps: dict) -> tuple[dict, dict]:
         """After a mode change (``_mode`` set s = 0 at the configuration q): the new mode's

@@ -22,6 +22,7 @@ __all__ = ["SimulationConfig", "Contact", "SimulatedGrasp", "SimulationOutcome",
 
 LOOPS = ("paper", "fingers_reach")
 CONTACT_MODELS = ("point", "patch")
+SWEEPS = ("compiled", "scenegraph")
 #: Why a driven joint stopped (ClosedHand.stops): a link it moves touched something; it reached
 #: its ``closed`` position; it stopped with its leader (a follower); the step cap ran out; it
 #: could not move at all (the open hand already penetrated).
@@ -56,6 +57,10 @@ class SimulationConfig:
             most this belong to the patch [m] (0.5 mm).
         self_collision: hand links stop at each other while closing (non-adjacent links,
             apart from the description's ``self_collision.exclude``).
+        sweep: where the closing's steps get their distances: "compiled" (default; the
+            compiled loop on the convex shapes, SceneGraph reads the contacts:
+            :mod:`drake_grasp.grasping.sweep`) or "scenegraph" (a SceneGraph query for every
+            distance of every step; also what a hand the compiled loop cannot represent uses).
     """
 
     mu: float = 1.0
@@ -74,6 +79,7 @@ class SimulationConfig:
     contact_model: str = "point"
     patch_tolerance: float = 5e-4
     self_collision: bool = True
+    sweep: str = "compiled"
 
     def validate(self) -> None:
         """Raises InputError (one line) for a bad field."""
@@ -95,6 +101,8 @@ class SimulationConfig:
         if self.contact_model not in CONTACT_MODELS:
             raise InputError(f"SimulationConfig.contact_model={self.contact_model!r} must be one of "
                              f"{CONTACT_MODELS}")
+        if self.sweep not in SWEEPS:
+            raise InputError(f"SimulationConfig.sweep={self.sweep!r} must be one of {SWEEPS}")
         if self.loop not in LOOPS:
             raise InputError(f"SimulationConfig.loop={self.loop!r} must be one of {LOOPS}")
         if self.solver not in SOLVERS:
