@@ -366,9 +366,18 @@ class HandModel:
             X = X_OH if (self._identity_HB or X_OH is None) else self.palm_body_pose(X_OH)
             if X is None:
                 raise InputError("X_OH is required: the hand's palm is a floating body")
-            quat, xyz = pose_parts(X)
-            p[self.quat_slots] = quat
-            p[self.xyz_slots] = xyz
+            if isinstance(X, np.ndarray) and X.shape == (4, 4) and np.isfinite(X[:3, 3]).all():
+                # the back-off loop moves the palm along its axis: one rotation, many closings
+                key = X[:3, :3].tobytes() + X[3].tobytes()
+                last = self.__dict__.get("_last_rotation")
+                if last is None or last[0] != key:
+                    last = self._last_rotation = (key, pose_parts(X)[0])
+                p[self.quat_slots] = last[1]
+                p[self.xyz_slots] = X[:3, 3]
+            else:
+                quat, xyz = pose_parts(X)
+                p[self.quat_slots] = quat
+                p[self.xyz_slots] = xyz
         p[self.joint_slots] = q
         return p
 
