@@ -1,4 +1,7 @@
-"""Where a closing's time goes, and the floor the Drake calls alone put under a plan.
+"""Where a SceneGraph closing's time goes, and the floor its Drake calls put under a plan.
+
+The closing measured is ``SimulationConfig(sweep="scenegraph")``, every step's distances from
+SceneGraph queries (the default compiled closing is compared with it in ``sweep.py``).
 
     python benchmarks/closing_costs.py [--scenes cube mug plane "glass with obstacles"]
                                        [--closings 400] [--iterations 30]
@@ -215,7 +218,13 @@ def main(argv=None) -> int:
     rows = []
     for scene in args.scenes:
         planner, got, per_posture = record(scene, args.iterations, args.closings)
-        sim = planner.simulator
+        # the SceneGraph closing's anatomy (the default compiled closing makes few Drake calls:
+        # benchmarks/sweep.py compares the two)
+        from dataclasses import replace
+
+        from drake_grasp.grasping import GraspSimulator
+
+        sim = GraspSimulator(planner.scene, replace(planner.simulator.config, sweep="scenegraph"))
         t = timed(sim, got)
         c = counted(sim, got)
         cost = call_costs(sim, got)
