@@ -4,11 +4,11 @@ The closing sweep advances finger links toward the object's convex pieces by con
 advancement, which needs, thousands of times per second, the distance between a link's convex
 shape and a piece, both given as vertex sets (a box's 8 corners, hulls of up to a few hundred
 vertices). This module computes it with the Gilbert–Johnson–Keerthi algorithm in numba
-(``nopython``; every function here can be called from other compiled functions and allocates
-nothing: points are tuples of three floats).
+(``nopython``; every compiled function here can be called from other compiled functions and
+allocates nothing: points are tuples of three floats).
 
-Algorithm (Gilbert, Johnson, Keerthi 1988; the termination and the simplex sub-algorithm follow
-Montanari, Petrinic, Barbieri 2017, "Improving the GJK algorithm for faster and more reliable
+Algorithm (Gilbert, Johnson, Keerthi 1988; the termination tests and the signed-volume simplex
+sub-algorithm are after Montanari, Petrinic, Barbieri 2017, "Improving the GJK algorithm for faster and more reliable
 distance queries between convex objects", ACM TOG 36(3)). The distance between conv(A) and
 conv(B) is the norm of the point v of their Minkowski difference C = A - B closest to the
 origin. GJK keeps a simplex W of at most four points of C and its point v closest to the
@@ -38,9 +38,9 @@ rebuilds it at the new pose, so a small motion costs one or two support scans.
 
 The compiled functions do not validate their inputs (callers do it once, outside the hot loop,
 with :func:`vertex_array`): vertex arrays are (n, 3) float64, C-contiguous, n ≥ 1, finite;
-duplicate, coplanar and collinear vertices are fine. Lengths in
-[m]; the tolerances are absolute, sized for objects of 1 mm to 2 m within a few metres of the
-origin (express both sets in the object's frame, not a far-off world frame).
+duplicate, coplanar and collinear vertices are fine. Lengths in [m]; the tolerances are
+absolute, sized for objects of 1 mm to 2 m within a few metres of the origin (express both sets
+in the object's frame, not a far-off world frame).
 
 Compiled callers: numba's cache does not notice changes to functions of another file it
 inlined (numba#1833), so a caller cached with ``cache=True`` keeps the GJK it was compiled with
