@@ -42,9 +42,10 @@ duplicate, coplanar and collinear vertices are fine. Lengths in [m]; the toleran
 absolute, sized for objects of 1 mm to 2 m within a few metres of the origin (express both sets
 in the object's frame, not a far-off world frame).
 
-Compiled callers: numba's cache does not notice changes to functions of another file it
-inlined (numba#1833), so a caller cached with ``cache=True`` keeps the GJK it was compiled with
-until its own file changes or the cache (:data:`drake_grasp.compiled.CACHE_DIR`) is cleared.
+Compiled callers: numba checks a cached function against its own file only, not the functions
+of other files it inlined (numba#1833). :mod:`drake_grasp.compiled` keys its cache by this
+file's source, so the callers it lists see a changed GJK; a compiled caller elsewhere (tests,
+benchmarks) should use ``njit(cache=False)``.
 """
 
 from __future__ import annotations
