@@ -192,9 +192,10 @@ def test_projection_equals_brute_force_over_all_faces(mug):
 
 
 def test_closest_points_are_trimesh_bit_for_bit():
-    """The branch-free closest points equal trimesh.triangles.closest_point exactly, also for
-    points at vertices, on edges, in the plane, and for slivers and zero-area triangles."""
-    from drake_grasp.grasping.contacts import _closest_on_triangles, _triangle_pack
+    """The compiled closest points equal trimesh.triangles.closest_point exactly, also for
+    points at vertices, on edges, in the plane, and for slivers and zero-area triangles
+    (a == b: trimesh's segment case)."""
+    from drake_grasp.grasping.projection import closest_points
 
     rng = np.random.default_rng(11)
     for trial in range(60):
@@ -207,6 +208,12 @@ def test_closest_points_are_trimesh_bit_for_bit():
         if trial % 5 == 0:
             tris[-1, 2] = 0.5 * (tris[-1, 0] + tris[-1, 1])  # zero area (a, b, c on a line)
             tris[-2, 1] = tris[-2, 2]  # b == c
+        if trial % 5 == 1 and m >= 3:
+            tris[-1, 1] = tris[-1, 0]  # a == b
+            tris[-2, 1] = tris[-2, 2] = tris[-2, 0]  # a == b == c
+            p[-3] = tris[-3, 1]
+            tris[-3, 0] = tris[-3, 1]  # a == b, the point there
         expected = trimesh.triangles.closest_point(tris, p)
-        got = _closest_on_triangles(_triangle_pack(tris), np.ascontiguousarray(p.T))
+        tri = np.hstack([tris.reshape(m, 9), np.zeros((m, 10))])  # the MeshTables.tri layout
+        got = closest_points(tri, np.arange(m), p)
         assert got.tobytes() == expected.tobytes()
