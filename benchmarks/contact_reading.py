@@ -28,6 +28,7 @@ main before a merge, when other parts of the plan changed since ``--commit``). W
 from __future__ import annotations
 
 import argparse
+import importlib
 import importlib.util
 import json
 import os
@@ -79,17 +80,41 @@ print(json.dumps({"time": r.time_s, "tested": r.tested_grasps, "q_lp": repr(r.q_
 """
 
 
-def old_module(commit: str, path: str, name: str):
-    """The file ``path`` of ``commit`` imported as module ``name`` (its imports: this tree's)."""
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:{path}"], check=True, capture_output=True,
-                          text=True).stdout
-    file = Path(tempfile.gettempdir()) / f"{name}_{commit}.py"
-    file.write_text(text, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(name, file)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def old_module(commit: str, path: str, name: str, deps: dict | None = None):
+    """The file ``path`` of ``commit`` imported as module ``name`` (its imports: this tree's,
+    except the modules ``deps`` names (module -> path), which are ``commit``'s too when it has them)."""
+    def load(file_path: str, module_name: str):
+        text = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:{file_path}"], check=True,
+                              capture_output=True, text=True).stdout
+        file = Path(tempfile.gettempdir()) / f"{module_name}_{commit}.py"
+        if not file.exists() or file.read_text(encoding="utf-8") != text:
+            file.write_text(text, encoding="utf-8")
+        spec = importlib.util.spec_from_file_location(module_name, file)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module
+        spec.loader.exec_module(module)
+        return module
+
+    saved = {}
+    for dep, dep_path in (deps or {}).items():
+        exists = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-e", f"{commit}:{dep_path}"],
+                                capture_output=True).returncode == 0
+        if exists:
+            importlib.import_module(dep.rpartition(".")[0])  # the parent package, then swap the module
+            saved[dep] = sys.modules.get(dep)
+            sys.modules[dep] = load(dep_path, f"{name}_{dep.rpartition('.')[2]}")
+    try:
+        return load(path, name)
+    finally:
+        for dep, module in saved.items():
+            if module is None:
+                sys.modules.pop(dep, None)
+            else:
+                sys.modules[dep] = module
+
+
+#: this tree's modules that contacts.py imports and an older commit may have its own version of
+CONTACT_DEPS = {"drake_grasp.grasping.projection": "drake_grasp/grasping/projection.py"}
 
 
 def record(scene: str, n: int, seed: int):
@@ -218,7 +243,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "contact_reading.md"))
     args = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
-    old_contacts = old_module(args.commit, "drake_grasp/grasping/contacts.py", "old_contacts")
+    old_contacts = old_module(args.commit, "drake_grasp/grasping/contacts.py", "old_contacts", CONTACT_DEPS)
     old_evaluate = old_module(args.commit, "drake_grasp/grasping/algorithm2.py", "old_algorithm2").GraspSimulator._evaluate
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                           text=True).stdout.strip()

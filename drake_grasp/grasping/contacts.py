@@ -58,6 +58,17 @@ class Contact:
     distance: float
 
 
+def _contact(p_OC, n_OC, link, distance) -> Contact:
+    """Contact(p_OC, n_OC, link, distance) without the frozen dataclass's __init__, whose four
+    object.__setattr__ calls cost as much as the rest of a contact's reading."""
+    c = _new(Contact)
+    c.__dict__.update(p_OC=p_OC, n_OC=n_OC, link=link, distance=distance)
+    return c
+
+
+_new = object.__new__
+
+
 class ContactReader:
     """Contacts of one scene (module docstring).
 
@@ -113,10 +124,12 @@ class ContactReader:
             vectors += (p_OC, pair.nhat_BA_W)  # the direction is needed only at a piece's edges
         if not links:
             return ()
-        q, n, kept = read_kernel(np.array(vectors, dtype=float), np.array(ints, dtype=np.int64),
-                                 np.array(dists, dtype=float), *self._tables)
+        n = len(links)
+        qn = np.empty((2 * n, 3))  # the points, then the normals
+        kept = read_kernel(np.array(vectors, dtype=float), np.array(ints, dtype=np.int64),
+                           np.array(dists, dtype=float), qn, *self._tables).tolist()
         names = self.link_names
-        return tuple(Contact(q[i], n[i], names[links[i]], dists[i]) for i in kept.tolist())
+        return tuple(_contact(qn[i], qn[n + i], names[links[i]], dists[i]) for i in kept)
 
     def on_mesh(self, p: np.ndarray):
         """Nearest point of the true mesh to p within PROJECTION_RADIUS and its inward normal,

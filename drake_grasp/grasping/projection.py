@@ -397,7 +397,7 @@ def _merge_order(links, dists, q, merge2):
 
 
 @njit(error_model="numpy")
-def read_kernel(vectors, ints, dists, merge2, tri, grid, mesh_index, planes, piece_index, table):
+def read_kernel(vectors, ints, dists, out, merge2, tri, grid, mesh_index, planes, piece_index, table):
     """One closing's contacts from its n pairs.
 
     Args:
@@ -405,19 +405,20 @@ def read_kernel(vectors, ints, dists, merge2, tri, grid, mesh_index, planes, pie
             ``nhat_BA_W``.
         ints: (3n,) per pair its link, its piece, and 1 if the object is the pair's B.
         dists: (n,) the signed distances [m].
+        out: (2n, 3) written: the points q (rows 0..n-1) and the inward unit normals (rows
+            n..2n-1; of the kept rows, the others are not computed). q is the point on the true
+            mesh, or the witness point where no face is within the radius (or no projection).
         merge2: the merge distance squared [m²].
         tri, grid, mesh_index: MeshTables' arrays (no triangle: no projection).
         planes, piece_index, table: PieceTables' arrays.
 
     Returns:
-        (q (n, 3), normals (n, 3), the kept rows in the contacts' order): q is the point on the
-        true mesh, or the witness point where none is within the radius (or no projection),
-        normals the inward unit normals (of the kept rows; the others are not computed).
+        The kept rows in the contacts' order.
     """
     n = len(dists)
     rows = ints.reshape(n, 3)
     links = rows[:, 0]
-    q, normals = np.empty((n, 3)), np.empty((n, 3))
+    q, normals = out[:n], out[n:]
     found = np.zeros(n, dtype=np.bool_)
     if len(tri):
         most = mesh_index[3]
@@ -444,4 +445,4 @@ def read_kernel(vectors, ints, dists, merge2, tri, grid, mesh_index, planes, pie
         if abs(dists[i]) > UNDEFINED and np.isfinite(wx) and np.isfinite(wy) and np.isfinite(wz):
             normals[i, 0], normals[i, 1], normals[i, 2] = wx, wy, wz
         _normalize(normals, i)
-    return q, normals, kept
+    return kept
