@@ -1,11 +1,11 @@
 """The per-closing arithmetic of contact reading, compiled: projection, piece normals, merge order.
 
 :class:`~drake_grasp.grasping.contacts.ContactReader` turns a closing's few signed-distance
-pairs into contacts (its docstring has the rules). The rules' numbers are computed here in one
-numba call per closing (:func:`read_kernel`); the reader only collects SceneGraph's pairs, asks
-SceneGraph's witness direction where a contact sits on an edge or a vertex of its piece, and
-builds the Contact objects. A closing's handful of pairs costs a few dozen numpy calls
-otherwise, whose per-call overhead is most of the work.
+pairs into contacts (its docstring has the rules). Their numbers are computed here, in one
+numba call per closing (:func:`read_kernel`); the reader only reads SceneGraph's pairs (the
+pybind11 accessors) and builds the Contact objects. A closing has a handful of pairs, so as
+numpy code the reading was a few dozen small array operations whose per-call overhead was
+most of its cost.
 
 **Projection onto the true mesh** (:func:`project_points`). Each triangle's box grown by the
 projection radius R is listed in the cells of a uniform grid of cell size R
@@ -13,30 +13,32 @@ projection radius R is listed in the cells of a uniform grid of cell size R
 within R of it and whose grown box holds it. The closest point on each candidate is Ericson's
 ClosestPtPointTriangle (Real-Time Collision Detection, §5.1.5) with the arithmetic of
 ``trimesh.triangles.closest_point`` operation for operation, its special case for a == b
-included (tests/test_contact_reader.py checks them bit for bit). The nearest point is that of
-the first candidate at the least distance (distances ``sqrt((dx² + dy²) + dz²)``), if within R;
-its normal the mean of the candidates within 1e-9 m of that distance (the faces sharing the
-point), negated (inward).
+included. The nearest point is that of the first candidate (in the mesh's face order) at the
+least distance ``sqrt((dx² + dy²) + dz²)``, if within R; its normal the negated sum of the
+candidates within 1e-9 m of that distance (the faces sharing the point), normalised.
 
-**Piece normals** (:func:`_piece_normal`): the faces whose plane is within 1e-6 m of the
-largest signed distance hold the point; if all lie within 1° of the first of them the normal is
-that face's (inward), else the point is on an edge or a vertex (the reader then takes SceneGraph's
-direction, or here the negated sum of those faces).
+**Piece normals** (:func:`_piece_normal`), for a contact not projected: the faces whose plane is
+within 1e-6 m of the largest signed distance hold the point; if all lie within 1° of the first
+of them the normal is that face's (inward); else the point is on an edge or a vertex and the
+normal is SceneGraph's direction ``nhat_BA_W`` turned inward, or where that is undefined
+(|distance| <= 1e-6 m, or not finite) the negated sum of those faces, normalised.
 
-**Merge order** (:func:`_merge_order`): by (link, distance), a contact closer than the merge
-distance to an earlier one of its link is dropped, and the rest is ordered by (link, x, y, z),
-both sorts stable (as Python's ``sorted``).
+**Merge and order** (:func:`_merge_order`): by (link, distance), a contact closer than the
+merge distance to a kept one of its link is dropped, and the kept ones are ordered by (link, x,
+y, z), both sorts stable (as Python's ``sorted``).
 
-**Same bits as the numpy code this replaced.** Every sum keeps its association, ((x + y) + z),
-and a sum of normals starts at +0.0 as numpy's does;
-numba does not fuse a multiply and an add unless asked to (``fastmath``, not used here), so
-those products and sums round as numpy's elementwise ones. Where the numpy code took a dot
-product through BLAS (``np.matmul`` of a row by a column, which numpy hands to OpenBLAS's
-``ddot``), the result was ``fma(x2, y2, fma(x1, y1, x0 y0))``: :func:`_dot_fma` computes exactly
-that (fma rounds once on every machine). It gives the normalisations ``n / sqrt(n · n)`` and the
-large pieces' plane and 1° tests (OpenBLAS's matrix products for two rows or more; its
-single-row product sums in another order, which can matter only for a plane within an ulp of the
-1e-6 m or 1° thresholds). Divisions by zero give IEEE infinities and NaN as in numpy
+**The arithmetic, to the rounding** (the same bits as the numpy code this replaced;
+tests/test_contact_reader.py checks them against trimesh and the rules, benchmarks/
+contact_reading.py against the older code). Every sum keeps its association, ((x + y) + z), and
+a sum of normals starts at +0.0, as numpy's do; numba fuses no multiply and add without
+``fastmath`` (not used), so products and sums round as numpy's elementwise ones. Where the numpy
+code's dot product went through BLAS (``np.matmul`` of a row by a column: OpenBLAS's ``ddot``),
+it was ``fma(x2, y2, fma(x1, y1, x0 y0))``, which :func:`_dot_fma` computes (fma rounds once, on
+every machine): the normalisations ``n / sqrt(n · n)``, and the signed distances and 1° tests of
+pieces of more than :data:`SMALL_PIECE` faces (OpenBLAS's matrix product of two or more rows;
+for a single row it sums in another order, which could matter only for a plane within an ulp of
+the 1e-6 m or 1° thresholds). Smaller pieces' signed distances are ((a x + b y) + c z) - d and
+their 1° tests a table made by numpy. Divisions by zero give IEEE infinities and NaN, as numpy's
 (``error_model="numpy"``).
 """
 
