@@ -1,33 +1,35 @@
 """Reading contacts and building the evaluated grasp, this tree against an older commit, side by side.
 
-    python benchmarks/contact_reading.py                              # against 8c1e657: cube, mug, plane
-    python benchmarks/contact_reading.py --commit 8c1e657 --postures 40 --rounds 10 --plans
+    python benchmarks/contact_reading.py              # against bf0ae03: cube, mug, plane, glass with obstacles
+    python benchmarks/contact_reading.py --commit bf0ae03 --postures 40 --rounds 10 --plans
 
 The work of Algorithm 2 *after* each closing motion: :meth:`ContactReader.read` (SceneGraph's
 signed-distance pairs -> contacts: normals, projection onto the true mesh, merge, order) once per
 closing, and ``GraspSimulator._evaluate`` (the SimulatedGrasp around the FC test) once per tested
 grasp. For each scene this tree simulates seeded starting postures (Barrett, the paper's
 defaults), recording every closing's signed-distance pairs and every evaluation's arguments and
-FC result. The old commit's ``grasping/contacts.py`` and ``_evaluate`` (read with ``git show``)
-then replay them in the same process beside this tree's: ``read`` on every recorded closing and
+FC result. The old commit's ``grasping/contacts.py`` (with its ``grasping/projection.py``, the
+compiled part, where it has one) and ``_evaluate`` (read with ``git show``) then replay them in the same process beside this tree's: ``read`` on every recorded closing and
 ``_evaluate`` on every recorded grasp with the FC test replaced by its recorded result (only the
 work around it is timed), the sides alternating pass by pass, ``--rounds`` times (and, a third
 of them, each read after flushing the caches with a 32 MB sum, as in a plan); the figure is
 the least CPU time (``time.process_time``: the machine is shared, and wall time counts the other
 jobs' turns) per closing or grasp. The sides' outputs are compared bit for bit (points,
-normals, distances, links; Q_LP, FC, joints, open joints).
+normals, distances, links; Q_LP, FC, joints, open joints), and digested.
 
 With ``--plans`` a git worktree of ``--commit`` is made under ``$TMPDIR`` (or reused) and each
 side runs a whole plan per scene (the paper's defaults: 70 iterations, Q_LP, seed 0) in its
 own subprocess; the table compares tested grasps, Q_LP, the best grasp (a digest of its pose,
-joints and contacts), the search time and the CPU time inside read and evaluate during the plan (``--plan-commit``: another commit for this part, e.g.
-main before a merge, when other parts of the plan changed since ``--commit``). Writes
+joints and contacts), the search time and the CPU time inside read (the first call, which
+loads compiled code, apart) and evaluate during the plan (``--plan-commit``: another commit for
+this part, e.g. main before a merge, when other parts of the plan changed since ``--commit``). Writes
 ``benchmarks/results/contact_reading.md``.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib
 import importlib.util
 import json
@@ -44,7 +46,7 @@ import numpy as np
 from trees import worktree
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ("cube", "mug", "plane")
+SCENES = ("cube", "mug", "plane", "glass with obstacles")
 
 PLAN_WORKER = r"""
 import hashlib, json, sys, time
@@ -53,14 +55,18 @@ from drake_grasp.grasping.algorithm2 import GraspSimulator
 from drake_grasp.grasping.contacts import ContactReader
 from drake_grasp.objects import SCENES
 from drake_grasp.plan import PlanConfig, plan
-cpu = {"read": 0.0, "reads": 0, "evaluate": 0.0, "fc": 0.0, "grasps": 0}
+cpu = {"read": 0.0, "reads": 0, "read_first": 0.0, "evaluate": 0.0, "fc": 0.0, "grasps": 0}
 def timed(f, key, count=None):
     def wrapper(*args):
         start = time.process_time()
         out = f(*args)
-        cpu[key] += time.process_time() - start
+        spent = time.process_time() - start
         if count:
             cpu[count] += 1
+            if cpu[count] == 1:  # the first call: one-off costs (compiled code loaded from numba's cache)
+                cpu[key + "_first"] = spent
+                return out
+        cpu[key] += spent
         return out
     return wrapper
 ContactReader.read = timed(ContactReader.read, "read", "reads")
@@ -75,7 +81,8 @@ h = hashlib.sha256(np.asarray(r.best.X_OH, dtype=float).tobytes() + json.dumps(r
 for c in r.best.contacts:
     h.update(c.link.encode() + np.asarray(c.p_OC, dtype=float).tobytes() + np.asarray(c.n_OC, dtype=float).tobytes())
 print(json.dumps({"time": r.time_s, "tested": r.tested_grasps, "q_lp": repr(r.q_lp), "best": h.hexdigest()[:16],
-                  "cpu": total, "read": cpu["read"], "read_us": 1e6 * cpu["read"] / cpu["reads"],
+                  "cpu": total, "read": cpu["read"] + cpu["read_first"], "read_first": cpu["read_first"],
+                  "read_us": 1e6 * cpu["read"] / (cpu["reads"] - 1),
                   "evaluate": cpu["evaluate"] - cpu["fc"]}))
 """
 
@@ -150,6 +157,17 @@ def record(scene: str, n: int, seed: int):
     return sim, reads, evals
 
 
+def digest(contact_sets) -> str:
+    """A short sha256 of contacts (links, distances, points, normals), in order."""
+    h = hashlib.sha256()
+    for contacts in contact_sets:
+        h.update(b"|")
+        for c in contacts:
+            h.update(c.link.encode() + np.float64(c.distance).tobytes() + np.asarray(c.p_OC, dtype=float).tobytes()
+                     + np.asarray(c.n_OC, dtype=float).tobytes())
+    return h.hexdigest()[:16]
+
+
 def same_contacts(a, b) -> bool:
     return len(a) == len(b) and all(
         x.link == y.link and x.distance == y.distance and np.asarray(x.p_OC).tobytes() == np.asarray(y.p_OC).tobytes()
@@ -217,7 +235,8 @@ def compare(scene: str, n: int, seed: int, rounds: int, old_contacts, old_evalua
     identical_grasps = all(same_grasp(a, new_eval(*args)) for a, (args, _) in zip(old_grasps, evals))
     out = {k: 1e6 * min(v) / max(len(evals) if k.startswith("eval") else len(reads), 1) for k, v in best.items()}
     out.update(closings=len(reads), grasps=len(evals), contacts=sum(len(new_reader.read(p)) for p in reads),
-               identical=identical_reads and identical_grasps)
+               identical=identical_reads and identical_grasps,
+               digest_old=digest(old_reader.read(p) for p in reads), digest_new=digest(new_reader.read(p) for p in reads))
     return out
 
 
@@ -232,7 +251,7 @@ def run_plan(tree: Path, scene: str) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--commit", default="8c1e657")
+    p.add_argument("--commit", default="bf0ae03", help="the old side (default: main before the compiled read)")
     p.add_argument("--postures", type=int, default=40)
     p.add_argument("--rounds", type=int, default=10, help="timed passes per side, alternating")
     p.add_argument("--seed", type=int, default=0)
@@ -251,22 +270,24 @@ def main(argv=None) -> int:
     start = time.time()
     rows = ["| scene | closings / grasps / contacts | read old [µs/closing] | read new | new/old "
             "| read after a cache flush old [µs/closing] | new | new/old "
-            "| evaluate old [µs/grasp] | evaluate new | new/old | bit-identical |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| evaluate old [µs/grasp] | evaluate new | new/old | bit-identical | contacts digest old / new |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for scene in args.scenes:
         r = compare(scene, args.postures, args.seed, args.rounds, old_contacts, old_evaluate)
         row = (f"| {scene} | {r['closings']} / {r['grasps']} / {r['contacts']} | {r['read_old']:.1f} | "
                f"{r['read_new']:.1f} | {r['read_new'] / r['read_old']:.2f} | {r['cold_old']:.0f} | "
                f"{r['cold_new']:.0f} | {r['cold_new'] / r['cold_old']:.2f} | {r['eval_old']:.1f} | "
-               f"{r['eval_new']:.1f} | {r['eval_new'] / r['eval_old']:.2f} | {'yes' if r['identical'] else 'NO'} |")
+               f"{r['eval_new']:.1f} | {r['eval_new'] / r['eval_old']:.2f} | {'yes' if r['identical'] else 'NO'} | "
+               f"{r['digest_old']} / {r['digest_new']} |")
         rows.append(row)
         print(row, flush=True)
     plan_rows = []
     if args.plans:
         old_tree = worktree(args.plan_commit or args.commit)
         plan_rows = ["| scene | tested old / new | Q_LP old | Q_LP new | best grasp old / new | search old [s] "
-                     "| search new [s] | plan CPU old / new [s] | read in the plan old / new [s] (µs/closing) "
-                     "| evaluate w/o FC old / new [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+                     "| search new [s] | plan CPU old / new [s] | read in the plan old / new [s] "
+                     "| µs/closing old / new | first read old / new [ms] "
+                     "| evaluate w/o FC old / new [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for k, scene in enumerate(args.scenes):
             runs = {"old": [], "new": []}
             for j in range(args.plan_rounds):
@@ -279,7 +300,8 @@ def main(argv=None) -> int:
                     for rs in (runs["old"], runs["new"]))
             row = (f"| {scene} | {o['tested']} / {n['tested']} | {o['q_lp']} | {n['q_lp']} | {o['best']} / "
                    f"{n['best']} | {o['time']:.1f} | {n['time']:.1f} | {o['cpu']:.1f} / {n['cpu']:.1f} | "
-                   f"{o['read']:.2f} / {n['read']:.2f} ({o['read_us']:.0f} / {n['read_us']:.0f}) | "
+                   f"{o['read']:.2f} / {n['read']:.2f} | {o['read_us']:.0f} / {n['read_us']:.0f} | "
+                   f"{1e3 * o['read_first']:.0f} / {1e3 * n['read_first']:.0f} | "
                    f"{o['evaluate']:.3f} / {n['evaluate']:.3f} |")
             plan_rows.append(row)
             print(row, flush=True)
@@ -298,7 +320,8 @@ def main(argv=None) -> int:
             "'after a cache flush': each read follows the sum of a 32 MB array (not timed), as a plan's "
             "read follows a closing motion that evicts its code and data; a third of the passes. "
             "'bit-identical': every contact (link, point, normal, distance) and every grasp (Q_LP, FC, "
-            "pose, joints, open joints, stops) of the two sides are equal bit for bit.", "", *rows, ""]
+            "pose, joints, open joints, stops) of the two sides are equal bit for bit; the digest is a sha256 of "
+            "every replayed closing's contacts (link, distance, point, normal bytes) in order.", "", *rows, ""]
     if plan_rows:
         text += [f"Whole plans against {args.plan_commit or args.commit} (Barrett, μ = 1, 70 iterations, Q_LP, "
                  f"seed 0), each in its own subprocess, the sides in alternating order, {args.plan_rounds} "
@@ -306,7 +329,9 @@ def main(argv=None) -> int:
                  "machine are noisy: the read and evaluate ratios above are the measurement). 'read in the plan' and "
                  "'evaluate w/o FC' are the CPU time inside ContactReader.read and GraspSimulator._evaluate "
                  "(less the FC test) during the plan, timed by wrappers: there the caches are cold, so a "
-                 "closing's read costs more than in the replay.", "", *plan_rows, ""]
+                 "closing's read costs more than in the replay. 'µs/closing' leaves out the first read, "
+                 "given apart (it loads the compiled code from numba's on-disk cache once per process).",
+                 "", *plan_rows, ""]
     Path(args.out).write_text("\n".join(text), encoding="utf-8")
     print(f"wrote {args.out}")
     return 0
