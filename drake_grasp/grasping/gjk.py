@@ -36,6 +36,14 @@ Contract (what conservative advancement relies on):
 Warm start: :func:`gjk_distance_warm` keeps the last simplex of a pair as vertex indices and
 rebuilds it at the new pose, so a small motion costs one or two support scans.
 
+Large hulls: a support scan is linear in the vertices, and a near-smooth hull (the sphere's
+2562 vertices) also needs many GJK iterations. :func:`hull_graph` gives a vertex set its hull's
+edge graph, and :func:`gjk_distance_graph` then finds each support point by steepest ascent
+over that graph from the last support vertex: a linear function on a convex polytope has no
+local maximum on its vertex–edge graph that is not global, so the climb ends at a true support
+vertex (ties aside, which change the vertex, not the support value), after a handful of
+neighbour scans when the direction moved a little.
+
 The compiled functions do not validate their inputs (callers do it once, outside the hot loop,
 with :func:`vertex_array`): vertex arrays are (n, 3) float64, C-contiguous, n ≥ 1, finite;
 duplicate, coplanar and collinear vertices are fine. Lengths in [m]; the tolerances are
@@ -62,6 +70,10 @@ __all__ = [
     "gjk_distance",
     "gjk_distance_transformed",
     "gjk_distance_warm",
+    "gjk_distance_graph",
+    "hull_graph",
+    "NO_GRAPH",
+    "GRAPH_MIN_VERTICES",
     "WARM_START_SIZE",
     "OVERLAP",
     "TOUCH_TOL",
@@ -100,6 +112,48 @@ def vertex_array(points, name: str = "vertices") -> np.ndarray:
     if not np.isfinite(V).all():
         raise InputError(f"{name} has {int((~np.isfinite(V)).any(axis=1).sum())} non-finite points; drop or fix them")
     return V
+NO_GRAPH = np.zeros(0, dtype=np.int64)
+"""An empty graph: the support points by a linear scan."""
+GRAPH_MIN_VERTICES = 400
+"""Vertex sets smaller than this are scanned: in the closing loop, where a pair's direction
+moves between queries, a climb over a hull of a few hundred vertices cost more than the
+unrolled scan (mug pieces of 65-250 vertices: 366 against 258 µs per closing); the sphere's
+2562 vertices: 203 against 972 µs."""
+
+
+def hull_graph(points) -> tuple[np.ndarray, np.ndarray]:
+    """The edge graph of the convex hull of ``points`` (n, 3), for :func:`gjk_distance_graph`.
+
+    Returns:
+        (start (n + 2,), neighbours) int64: the neighbours of vertex j are
+        ``neighbours[start[j]:start[j + 1]]``; ``start[n + 1]`` is a hull vertex to climb from.
+        Points that are not hull vertices have no neighbours (a climb never stays on one). The
+        edges are those of qhull's triangulated facets (the polytope's edges and some face
+        diagonals: more neighbours, the same maxima). (NO_GRAPH, NO_GRAPH) when the set is
+        smaller than GRAPH_MIN_VERTICES or flat (qhull fails): then the support is scanned.
+    """
+    P = np.asarray(points, dtype=float)
+    n = len(P)
+    if n < GRAPH_MIN_VERTICES:
+        return NO_GRAPH, NO_GRAPH
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        hull = ConvexHull(P)
+    except (QhullError, ValueError):
+        return NO_GRAPH, NO_GRAPH
+    tri = hull.simplices
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    edges = np.unique(np.sort(edges, axis=1), axis=0)
+    both = np.concatenate([edges, edges[:, ::-1]])
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]
+    counts = np.bincount(both[:, 0], minlength=n)
+    start = np.zeros(n + 2, dtype=np.int64)
+    start[1:n + 1] = np.cumsum(counts)
+    start[n + 1] = int(hull.vertices[0])
+    return start, np.ascontiguousarray(both[:, 1], dtype=np.int64)
+
+
 _ORIGIN = (0.0, 0.0, 0.0)
 
 
@@ -180,6 +234,37 @@ def _point(A, R, p, B, i, j):
         i,
         j,
     )
+
+
+@njit
+def _climb(V, start, nbr, j, d0, d1, d2):
+    """Index of a row of V with the largest dot product with (d0, d1, d2): steepest ascent over
+    the hull graph (start, nbr) from vertex j (from the graph's root if j has no neighbours)."""
+    if start[j] == start[j + 1]:
+        j = start[V.shape[0] + 1]
+    best = d0 * V[j, 0] + d1 * V[j, 1] + d2 * V[j, 2]
+    while True:
+        up = -1
+        for e in range(start[j], start[j + 1]):
+            k = nbr[e]
+            s = d0 * V[k, 0] + d1 * V[k, 1] + d2 * V[k, 2]
+            if s > best:
+                best, up = s, k
+        if up < 0:
+            return j
+        j = up
+
+
+@njit
+def _support_graph(A, a_start, a_nbr, R, p, B, b_start, b_nbr, v, i, j):
+    """:func:`_support` with each set's support climbed over its graph from vertex i (A) and
+    j (B) when it has one, else scanned."""
+    d0 = -(R[0] * v[0] + R[3] * v[1] + R[6] * v[2])
+    d1 = -(R[1] * v[0] + R[4] * v[1] + R[7] * v[2])
+    d2 = -(R[2] * v[0] + R[5] * v[1] + R[8] * v[2])
+    i = _climb(A, a_start, a_nbr, i, d0, d1, d2) if a_start.shape[0] else _argmax(A, d0, d1, d2)
+    j = _climb(B, b_start, b_nbr, j, v[0], v[1], v[2]) if b_start.shape[0] else _argmax(B, v[0], v[1], v[2])
+    return _point(A, R, p, B, i, j)
 
 
 @njit
@@ -346,6 +431,59 @@ def _gjk(A, R, p, B, count, s0, s1, s2):
 
 
 @njit
+def _gjk_graph(A, a_start, a_nbr, R, p, B, b_start, b_nbr, count, s0, s1, s2):
+    """:func:`_gjk` with each support point climbed over the sets' graphs (empty: scanned) from
+    the last support's vertices. The same loop, line for line, but for the support call: kept
+    apart because the extra arguments cost the scanned path ~30 % per query (measured).
+
+    Returns (distance, v, iterations, count, s0, s1, s2): the distance as in the module's
+    contract, the last closest point v of C (the separating vector, from B toward A), the
+    support calls made and the last simplex.
+    """
+    if count == 1:
+        v = _xyz(s0)
+    elif count == 2:
+        count, s0, s1, v = _segment(s0, s1)
+        s2 = s1
+    else:
+        count, s0, s1, s2, v = _triangle(s0, s1, s2)
+    lower = 0.0
+    iterations = 0
+    ia, jb = s0[3], s0[4]
+    while iterations < MAX_ITERATIONS:
+        vv = _dot(v, v)
+        if vv <= TOUCH_TOL * TOUCH_TOL:
+            return OVERLAP, v, iterations, count, s0, s1, s2
+        iterations += 1
+        w = _support_graph(A, a_start, a_nbr, R, p, B, b_start, b_nbr, v, ia, jb)
+        ia, jb = w[3], w[4]
+        vw = _dot(v, w)
+        norm = math.sqrt(vv)
+        if vw > lower * norm:
+            lower = vw / norm
+        if vv - vw <= (ABS_TOL + REL_TOL * norm) * norm:
+            break  # |v| - v·w/|v| within tolerance
+        x = _xyz(w)
+        if x == _xyz(s0) or (count > 1 and x == _xyz(s1)) or (count > 2 and x == _xyz(s2)):
+            break  # no new point: converged to rounding
+        if count == 1:
+            count, s0, s1, u = _segment(s0, w)
+            s2 = s1
+        elif count == 2:
+            count, s0, s1, s2, u = _triangle(s0, s1, w)
+        else:
+            inside, count, s0, s1, s2, u = _tetrahedron(s0, s1, s2, w)
+            if inside:  # the origin is inside (s0, s1, s2, w); keep the old triangle
+                return OVERLAP, v, iterations, 3, s0, s1, s2
+        if _dot(u, u) >= vv:
+            break  # no progress: converged to rounding
+        v = u
+    if _dot(v, v) <= TOUCH_TOL * TOUCH_TOL:
+        return OVERLAP, v, iterations, count, s0, s1, s2
+    return lower, v, iterations, count, s0, s1, s2
+
+
+@njit
 def _start(A, R, p, B):
     """A first search direction: X·A[0] - B[0] (a point of C), or x if that is zero."""
     a0, a1, a2 = A[0, 0], A[0, 1], A[0, 2]
@@ -438,6 +576,48 @@ def gjk_distance_warm(A_local, R, p, B, simplex):
         result = _gjk(A_local, Rt, pt, B, count, s0, s1, s2)
     else:
         result = _cold(A_local, Rt, pt, B)
+    distance, _, _, count, s0, s1, s2 = result
+    simplex[0] = count
+    simplex[1], simplex[2] = s0[3], s0[4]
+    simplex[3], simplex[4] = s1[3], s1[4]
+    simplex[5], simplex[6] = s2[3], s2[4]
+    return distance
+
+
+@njit
+def gjk_distance_graph(A_local, a_start, a_nbr, R, p, B, b_start, b_nbr, simplex):
+    """:func:`gjk_distance_transformed` started from the simplex the last call of the pair left,
+    each support point climbed over the sets' hull graphs (module docstring).
+
+    The simplex is kept as vertex indices, so it is rebuilt exactly at the new pose: for a
+    pose that moved a little since the last query of the same pair (a closing step) it holds
+    the closest features already and GJK needs one or two support scans instead of ~10.
+
+    Args:
+        A_local, R, p, B: as in :func:`gjk_distance_transformed`.
+        a_start, a_nbr, b_start, b_nbr: the sets' hull graphs (:func:`hull_graph`; NO_GRAPH
+            for a set scanned).
+        simplex: (WARM_START_SIZE,) int64, in and out: [count, i0, j0, i1, j1, i2, j2], the
+            last simplex's size (1-3) and the indices of its points' vertices in A_local and B;
+            zeros (or anything invalid) for a cold start. Overwritten with this call's.
+
+    Returns:
+        As :func:`gjk_distance_transformed`.
+    """
+    Rt, pt = _pose(R, p)
+    count = simplex[0]
+    valid = 1 <= count <= 3
+    for k in range(1, 2 * count + 1 if valid else 1, 2):
+        if not (0 <= simplex[k] < A_local.shape[0] and 0 <= simplex[k + 1] < B.shape[0]):
+            valid = False
+    if valid:
+        s0 = _point(A_local, Rt, pt, B, simplex[1], simplex[2])
+        s1 = _point(A_local, Rt, pt, B, simplex[3], simplex[4]) if count > 1 else s0
+        s2 = _point(A_local, Rt, pt, B, simplex[5], simplex[6]) if count > 2 else s1
+        result = _gjk_graph(A_local, a_start, a_nbr, Rt, pt, B, b_start, b_nbr, count, s0, s1, s2)
+    else:
+        s = _support_graph(A_local, a_start, a_nbr, Rt, pt, B, b_start, b_nbr, _start(A_local, Rt, pt, B), 0, 0)
+        result = _gjk_graph(A_local, a_start, a_nbr, Rt, pt, B, b_start, b_nbr, 1, s, s, s)
     distance, _, _, count, s0, s1, s2 = result
     simplex[0] = count
     simplex[1], simplex[2] = s0[3], s0[4]

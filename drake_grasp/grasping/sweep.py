@@ -8,7 +8,8 @@ same tolerances — as one compiled loop (numba, :mod:`drake_grasp.compiled`) on
 shapes SceneGraph holds: each hand link's collision shapes as convex vertex sets padded by a
 radius (a box by its corners, a convex mesh by its hull, a capsule by its segment), the object's
 and the environment's convex pieces by their hull vertices, distances by GJK
-(:func:`drake_grasp.grasping.gjk.gjk_distance_warm`, each pair restarting from its last simplex), link poses by the hand's forward
+(:func:`drake_grasp.grasping.gjk.gjk_distance_graph`, each pair restarting from its last simplex, large
+hulls' support points climbed over their edge graphs), link poses by the hand's forward
 kinematics (revolute, prismatic and welded joints, from the plant's joint frames).
 
 **SceneGraph stays the source of distances and contacts.** The loop decides where each finger
@@ -37,7 +38,7 @@ from pydrake.geometry import Box, Capsule, Convex, Mesh, Sphere
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, WeldJoint
 
 from drake_grasp.compiled import njit
-from drake_grasp.grasping.gjk import WARM_START_SIZE, gjk_distance_warm
+from drake_grasp.grasping.gjk import WARM_START_SIZE, gjk_distance_graph, gjk_distance_warm, hull_graph
 from drake_grasp.hands.shapes import shape_points
 
 __all__ = ["Sweep", "REASONS"]
@@ -51,6 +52,22 @@ _CONTACT, _LIMIT, _COUPLED, _STEPS, _BLOCKED = 1, 2, 3, 4, 5
 _EXACT = (Box, Convex, Mesh, Sphere, Capsule)
 #: [m] the loop names pairs within contact_tolerance + this for SceneGraph to read.
 CANDIDATE_MARGIN = 1e-5
+
+
+def _graphs(vertex_sets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hull graphs of vertex sets, flat: (starts, neighbours, (n, 4) [start offset, length,
+    neighbour offset, length]); a set without a graph has lengths 0 (scanned)."""
+    starts, nbrs, offsets = [], [], []
+    so = no = 0
+    for V in vertex_sets:
+        s, nb = hull_graph(V)
+        offsets.append((so, len(s), no, len(nb)))
+        starts.append(s)
+        nbrs.append(nb)
+        so += len(s)
+        no += len(nb)
+    flat = lambda parts: np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(0), dtype=np.int64)  # noqa: E731
+    return flat(starts), flat(nbrs), np.array(offsets, dtype=np.int64).reshape(-1, 4)
 
 
 def _pose_matrix(X) -> np.ndarray:
@@ -169,6 +186,12 @@ class Sweep:
         self._pieces = (np.ascontiguousarray(np.vstack(verts), dtype=float), np.array(start, dtype=np.int64),
                         np.array(count, dtype=np.int64), np.array(pad, dtype=float),
                         np.array(centre, dtype=float).reshape(P, 3), np.array(radius, dtype=float))
+        # ---- hull graphs of the large vertex sets (their support points climbed, gjk.hull_graph);
+        # None when there are none, which compiles the kernel without them (a cheaper scan path)
+        self._graphs = _graphs([self._geoms[0][s:s + n] for s, n in zip(self._geoms[1], self._geoms[2])]) + \
+            _graphs([self._pieces[0][s:s + n] for s, n in zip(self._pieces[1], self._pieces[2])])
+        if not (self._graphs[2][:, 1].any() or self._graphs[5][:, 1].any()):
+            self._graphs = (None,) * 6
         # ---- chains: links (tip first) and their geometries, drives, followers, levers
         J, link_index = hand.num_joints, {name: i for i, name in enumerate(hand.link_names)}
         c_lstart, c_lcount, cl_link, cl_gstart, cl_gcount, cl_geoms, cl_moves = [], [], [], [], [], [], []
@@ -319,7 +342,7 @@ class Sweep:
         q[:] = q0
         active = self._no_pairs if active_pairs is None or not self.num_pairs else active_pairs
         pairs_on = bool(pairs_in_steps) and active is not self._no_pairs
-        _close(q, np.ascontiguousarray(X_WP, dtype=float), *self._fk, *self._geoms, *self._pieces,
+        _close(q, np.ascontiguousarray(X_WP, dtype=float), *self._fk, *self._geoms, *self._pieces, *self._graphs,
                *self._chains, *self._levers, *self._partners, active, pairs_on, self._read_order,
                float(stop_tol), float(aim),
                float(candidate_tol), int(max_steps), self._pen, self._slack, self._bolder, self._warm,
@@ -416,8 +439,19 @@ def _lever_at(j, li, q, lev_i, lev_f, lev_tab):
 
 
 @njit
+def _distance(A, a_start, a_nbr, R, p, B, b_start, b_nbr, simplex):
+    """GJK between conv(X·A) and conv(B) from the pair's last simplex, the supports of a set with a
+    hull graph climbed (gjk.gjk_distance_graph), else scanned (gjk.gjk_distance_warm, cheaper
+    for small sets)."""
+    if a_start.shape[0] or b_start.shape[0]:
+        return gjk_distance_graph(A, a_start, a_nbr, R, p, B, b_start, b_nbr, simplex)
+    return gjk_distance_warm(A, R, p, B, simplex)
+
+
+@njit
 def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_geoms, gverts, gstart, gcount, gpad,
-                gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, lb, order, pairs_on,
+                gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s,
+                pg_n, p_go, lb, order, pairs_on,
                 h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, slab_margin, active, since,
                 moved, warm, warm_pair, key):
     """gaps and certified gaps of a chain's mode links (rows l0 + i): the exact least distance to
@@ -469,7 +503,14 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
                 k = order[a]
                 if lb[k] >= d:
                     break
-                v = gjk_distance_warm(A, R, p, pverts[pstart[k]:pstart[k] + pcount[k]], warm[h, k]) - gpad[h] - ppad[k]
+                B = pverts[pstart[k]:pstart[k] + pcount[k]]
+                if gg_s is None:  # no large hull in this scene: every support scanned
+                    v = gjk_distance_warm(A, R, p, B, warm[h, k])
+                else:
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                                  R, p, B,
+                                  pg_s[p_go[k, 0]:p_go[k, 0] + p_go[k, 1]], pg_n[p_go[k, 2]:p_go[k, 2] + p_go[k, 3]], warm[h, k])
+                v -= gpad[h] + ppad[k]
                 key[h, k] = v + moved[h]
                 if v < d:
                     d = v
@@ -516,8 +557,14 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
                     for b in range(3):
                         Rr[a, b] = Rk[0, a] * R[0, b] + Rk[1, a] * R[1, b] + Rk[2, a] * R[2, b]
                     pr[a] = Rk[0, a] * (p[0] - pk[0]) + Rk[1, a] * (p[1] - pk[1]) + Rk[2, a] * (p[2] - pk[2])
-                v = gjk_distance_warm(A, Rr, pr, gverts[gstart[k]:gstart[k] + gcount[k]], warm_pair[h_pair[e]]) \
-                    - gpad[h] - gpad[k]
+                Bk = gverts[gstart[k]:gstart[k] + gcount[k]]
+                if gg_s is None:  # no large hull in this scene: every support scanned
+                    v = gjk_distance_warm(A, Rr, pr, Bk, warm_pair[h_pair[e]])
+                else:
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                                  Rr, pr, Bk,
+                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]], warm_pair[h_pair[e]])
+                v -= gpad[h] + gpad[k]
                 if v < d:
                     d = v
                 if v - shift < cert:
@@ -527,9 +574,7 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
 
 
 @njit
-def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mv_joint,
-          mv_vel, mv_drive, mv_closed, base, rest, limiter, na, at_f, at_lead, f_joint, f_ratio, f_offset, cl_link,
-          cl_moves, lev_i, lev_f, lev_tab):
+def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mv_joint, mv_vel, mv_drive, mv_closed, base, rest, limiter, na, at_f, at_lead, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab):
     """Closer._advance: the chain to s_new (Closer._config: exactly ``closed`` at s = rest), its
     new bounds (Closer._bounds), its links' displacement bounds added to ``moved`` (with the
     bounds valid over the step: the start's going forward, the end's going back). ``moved``
@@ -551,8 +596,7 @@ def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_
     for a in range(na):
         f = at_f[a]
         q[f_joint[f]] = f_ratio[f] * q[at_lead[a]] + f_offset[f]
-    _bounds(L, inmode, nl, l0, q, nm, mv_joint, mv_vel, na, at_f, at_lead, f_joint, f_ratio, cl_link, cl_moves,
-            lev_i, lev_f, lev_tab)
+    _bounds(L, inmode, nl, l0, q, nm, mv_joint, mv_vel, na, at_f, at_lead, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
     if not forward:
         for i in range(nl):
             if inmode[i]:
@@ -562,16 +606,7 @@ def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_
 
 
 @njit
-def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
-           gverts, gstart, gcount, gpad, gbody, gcentre, gradius,
-           pverts, pstart, pcount, ppad, pcentre, pradius,
-           c_lstart, c_lcount, cl_link, cl_gstart, cl_gcount, cl_geoms, cl_moves,
-           c_dstart, c_dcount, d_joint, d_vel, d_closed, d_speed, d_fstart, d_fcount,
-           f_joint, f_ratio, f_offset, f_break, f_closed, f_vel,
-           lev_i, lev_f, lev_tab,
-           h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, pa, pbb, gexact, active, pairs_on,
-           read_order, stop_tol, aim, cand_tol, max_steps, pen, slack, bolder, warm, warm_pair,
-           ev, tv, cand, pair_cand, counts, detached):
+def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s, pg_n, p_go, c_lstart, c_lcount, cl_link, cl_gstart, cl_gcount, cl_geoms, cl_moves, c_dstart, c_dcount, d_joint, d_vel, d_closed, d_speed, d_fstart, d_fcount, f_joint, f_ratio, f_offset, f_break, f_closed, f_vel, lev_i, lev_f, lev_tab, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, pa, pbb, gexact, active, pairs_on, read_order, stop_tol, aim, cand_tol, max_steps, pen, slack, bolder, warm, warm_pair, ev, tv, cand, pair_cand, counts, detached):
     """The SceneGraph closing's loop (close.Closer._close), compiled: in each iteration every
     moving chain takes one step, in chain order, against the others where they are."""
     nJ = q.shape[0]
@@ -626,11 +661,8 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
     for c in range(C):
         l0, nl = c_lstart[c], c_lcount[c]
         nm, na, s, rest, limiter, stopped = _remode(
-            q, halted, detached, c_dstart[c], c_dcount[c], d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint,
-            f_vel, f_closed, mv_joint[c], mv_vel[c], mv_drive[c], mv_closed[c], at_f[c], at_lead[c], base, moving,
-            inmode_all[l0:l0 + nl], nl, l0, cl_moves)
-        _bounds(L_all[l0:l0 + nl], inmode_all[l0:l0 + nl], nl, l0, q, nm, mv_joint[c], mv_vel[c], na, at_f[c],
-                at_lead[c], f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+            q, halted, detached, c_dstart[c], c_dcount[c], d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mv_joint[c], mv_vel[c], mv_drive[c], mv_closed[c], at_f[c], at_lead[c], base, moving, inmode_all[l0:l0 + nl], nl, l0, cl_moves)
+        _bounds(L_all[l0:l0 + nl], inmode_all[l0:l0 + nl], nl, l0, q, nm, mv_joint[c], mv_vel[c], na, at_f[c], at_lead[c], f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
         c_nm[c], c_na[c], c_s[c], c_rest[c], c_limiter[c], c_stopped[c] = nm, na, s, rest, limiter, stopped
     steps = max_steps
     exhausted = True
@@ -658,10 +690,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                 _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb)
                 span = s - acc_s if trial else 0.0
                 since = moved_trial[c] if trial else moved
-                _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_geoms, gverts, gstart,
-                            gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius,
-                            lb, order, pairs_on, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi,
-                            0.5 * stop_tol, active, since, moved, warm, warm_pair, key)
+                _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_geoms, gverts, gstart, gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s, pg_n, p_go, lb, order, pairs_on, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, 0.5 * stop_tol, active, since, moved, warm, warm_pair, key)
                 free = not hi_valid
                 if trial:
                     trial = False
@@ -677,9 +706,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                         for i in range(nl):
                             if inmode[i] and acc_L[i] > 0.0:
                                 step = min(step, (acc_d[i] - aim) / acc_L[i])
-                        s = _move(acc_s + min(step, rest - acc_s), s, c, l0, nl, q, L, inmode, moved, pairs_on,
-                                  cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af,
-                                  al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                        s = _move(acc_s + min(step, rest - acc_s), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                         for i in range(nl):
                             rate[i] = 1.0
                         rate_valid = True
@@ -702,9 +729,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                         break
                     hi = s  # overshoot: bisect back
                     hi_valid = True
-                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount,
-                              cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio,
-                              f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                     break
                 if acc_valid and s > acc_s:  # how fast the gaps closed
                     dspan = s - acc_s
@@ -754,8 +779,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                                     ne = _event(ev, ne, fj, _CONTACT if hitmask[fj] else _COUPLED, it, c)
                 if restart:
                     nm, na, s, rest, limiter, stopped = _remode(
-                        q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel,
-                        f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                        q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
                     if stopped:
                         break
                     acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
@@ -774,8 +798,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                                     halted[fj] = True
                                     ne = _event(ev, ne, fj, _COUPLED, it, c)
                         nm, na, s, rest, limiter, stopped = _remode(
-                            q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint,
-                            f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                            q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
                     if stopped:
                         break
                     acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
@@ -783,9 +806,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                     free = True
                 lo = s
                 if not free:
-                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount,
-                              cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio,
-                              f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                     break
                 ds = INF
                 for i in range(nl):
@@ -803,9 +824,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                 if ds >= r:
                     ds = r
                     trial = False
-                s = _move(s + ds, s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm,
-                          mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link,
-                          cl_moves, lev_i, lev_f, lev_tab)
+                s = _move(s + ds, s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                 if trial and pairs_on:
                     for g in range(G):
                         moved_trial[c, g] = moved[g]
@@ -845,8 +864,17 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
             if math.sqrt(dx * dx + dy * dy + dz * dz) - gradius[h] - pradius[k] > cand_tol:
                 continue
             # a shape the loop does not represent exactly: its bounding sphere, SceneGraph decides
-            if not gexact[h] or gjk_distance_warm(A, R, p, pverts[pstart[k]:pstart[k] + pcount[k]],
-                                                  warm[h, k]) - gpad[h] - ppad[k] <= cand_tol:
+            near = not gexact[h]
+            if not near:
+                B = pverts[pstart[k]:pstart[k] + pcount[k]]
+                if gg_s is None:
+                    v = gjk_distance_warm(A, R, p, B, warm[h, k])
+                else:
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                                  R, p, B, pg_s[p_go[k, 0]:p_go[k, 0] + p_go[k, 1]],
+                                  pg_n[p_go[k, 2]:p_go[k, 2] + p_go[k, 3]], warm[h, k])
+                near = v - gpad[h] - ppad[k] <= cand_tol
+            if near:
                 cand[nc, 0] = h
                 cand[nc, 1] = k
                 nc += 1
@@ -868,9 +896,15 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis,
                     for b in range(3):
                         Rr[a, b] = Rk[0, a] * R[0, b] + Rk[1, a] * R[1, b] + Rk[2, a] * R[2, b]
                     pr[a] = Rk[0, a] * (p[0] - pk[0]) + Rk[1, a] * (p[1] - pk[1]) + Rk[2, a] * (p[2] - pk[2])
-                near = gjk_distance_warm(gverts[gstart[h]:gstart[h] + gcount[h]], Rr, pr,
-                                         gverts[gstart[k]:gstart[k] + gcount[k]], warm_pair[i]) \
-                    - gpad[h] - gpad[k] <= cand_tol
+                Ah = gverts[gstart[h]:gstart[h] + gcount[h]]
+                Bk = gverts[gstart[k]:gstart[k] + gcount[k]]
+                if gg_s is None:  # no large hull in this scene: every support scanned
+                    v = gjk_distance_warm(Ah, Rr, pr, Bk, warm_pair[i])
+                else:
+                    v = _distance(Ah, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                                  Rr, pr, Bk,
+                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]], warm_pair[i])
+                near = v - gpad[h] - gpad[k] <= cand_tol
             if near:
                 pair_cand[npc] = i
                 npc += 1
