@@ -66,7 +66,7 @@ def test_forward_kinematics_matches_the_plant(hand, obj):
         X[:3, 3] = rng.normal(size=3)
         scene.set_configuration(X, q)
         X_WP = scene.hand.palm_body_pose(X)
-        _fk(q, X_WP, *sweep._fk, R, p)
+        _fk(q, X_WP, *sweep._fk, R, p, np.arange(nb))
         for b, name in enumerate(sweep.bodies):
             ref = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(name, scene.hand.model_instance)).GetAsMatrix4()
             np.testing.assert_allclose(R[b + 1], ref[:3, :3], atol=1e-12)

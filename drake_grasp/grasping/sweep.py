@@ -66,7 +66,8 @@ def _graphs(vertex_sets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         nbrs.append(nb)
         so += len(s)
         no += len(nb)
-    flat = lambda parts: np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(0), dtype=np.int64)  # noqa: E731
+    flat = lambda parts: np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(0),
+                                              dtype=np.int64)  # noqa: E731
     return flat(starts), flat(nbrs), np.array(offsets, dtype=np.int64).reshape(-1, 4)
 
 
@@ -254,6 +255,23 @@ class Sweep:
         lev_i = np.stack([lev_kind, lev_k, lev_n], axis=-1)
         lev_f = np.stack([lev_const, lev_lo, lev_w], axis=-1)
         self._levers = (np.ascontiguousarray(lev_i), np.ascontiguousarray(lev_f), lev_tab)
+        # per chain, the bodies its joints move (posed again after each of its steps)
+        fk_parent, fk_qi = self._fk[0], self._fk[2]
+        c_bstart, c_bcount, c_bodies = [], [], []
+        for c in closer.chains:
+            mine = set(c.joints)
+            rows = []
+            for b in range(len(fk_parent)):
+                x = b
+                while x >= 0 and fk_qi[x] not in mine:
+                    x = fk_parent[x]
+                if x >= 0:
+                    rows.append(b)
+            c_bstart.append(len(c_bodies))
+            c_bcount.append(len(rows))
+            c_bodies.extend(rows)
+        self._chain_bodies = (np.array(c_bstart, dtype=np.int64), np.array(c_bcount, dtype=np.int64),
+                              np.array(c_bodies, dtype=np.int64))
         # hand pairs: per geometry its partners and the pair's index (DistanceEngine.pairs_of)
         h_pstart, h_pcount, h_partner, h_pair = [], [], [], []
         for h in range(G):
@@ -343,7 +361,7 @@ class Sweep:
         active = self._no_pairs if active_pairs is None or not self.num_pairs else active_pairs
         pairs_on = bool(pairs_in_steps) and active is not self._no_pairs
         _close(q, np.ascontiguousarray(X_WP, dtype=float), *self._fk, *self._geoms, *self._pieces, *self._graphs,
-               *self._chains, *self._levers, *self._partners, active, pairs_on, self._read_order,
+               *self._chains, *self._chain_bodies, *self._levers, *self._partners, active, pairs_on, self._read_order,
                float(stop_tol), float(aim),
                float(candidate_tol), int(max_steps), self._pen, self._slack, self._bolder, self._warm,
                self._warm_pair, self._ev, self._tv, self._cand, self._pair_cand, self._counts, self._detached)
@@ -357,9 +375,10 @@ class Sweep:
 
 # ---------------------------------------------------------------------------- the kernel
 @njit
-def _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, R_out, p_out):
-    """World rotations (nb + 1, 3, 3) and positions (nb + 1, 3) of the palm (row 0) and the
-    hand bodies below it (row b + 1; parents first): X_WB = X_WP · Π X_PF · X_FM(q) · X_MB."""
+def _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, R_out, p_out, rows):
+    """World rotations (nb + 1, 3, 3) and positions (nb + 1, 3) of the palm (row 0) and of the
+    hand bodies ``rows`` below it (body b in row b + 1; parents first, rows ascending):
+    X_WB = X_WP · Π X_PF · X_FM(q) · X_MB."""
     J = np.empty((4, 4))
     T = np.empty((4, 4))
     U = np.empty((4, 4))
@@ -368,7 +387,8 @@ def _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, R_out, p_out):
         for c in range(3):
             R_out[0, r, c] = X_WP[r, c]
         p_out[0, r] = X_WP[r, 3]
-    for b in range(parent.shape[0]):
+    for row in range(rows.shape[0]):
+        b = rows[row]
         for r in range(4):
             for c in range(4):
                 J[r, c] = 1.0 if r == c else 0.0
@@ -507,9 +527,11 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
                 if gg_s is None:  # no large hull in this scene: every support scanned
                     v = gjk_distance_warm(A, R, p, B, warm[h, k])
                 else:
-                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]],
+                                  gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]], 
                                   R, p, B,
-                                  pg_s[p_go[k, 0]:p_go[k, 0] + p_go[k, 1]], pg_n[p_go[k, 2]:p_go[k, 2] + p_go[k, 3]], warm[h, k])
+                                  pg_s[p_go[k, 0]:p_go[k, 0] + p_go[k, 1]], pg_n[p_go[k, 2]:p_go[k, 2] + p_go[k, 3]],
+                                  warm[h, k])
                 v -= gpad[h] + ppad[k]
                 key[h, k] = v + moved[h]
                 if v < d:
@@ -561,9 +583,11 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
                 if gg_s is None:  # no large hull in this scene: every support scanned
                     v = gjk_distance_warm(A, Rr, pr, Bk, warm_pair[h_pair[e]])
                 else:
-                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]],
+                                  gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]], 
                                   Rr, pr, Bk,
-                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]], warm_pair[h_pair[e]])
+                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]],
+                                  warm_pair[h_pair[e]])
                 v -= gpad[h] + gpad[k]
                 if v < d:
                     d = v
@@ -574,7 +598,9 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
 
 
 @njit
-def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mv_joint, mv_vel, mv_drive, mv_closed, base, rest, limiter, na, at_f, at_lead, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab):
+def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mv_joint,
+          mv_vel, mv_drive, mv_closed, base, rest, limiter, na, at_f, at_lead, f_joint, f_ratio, f_offset, cl_link,
+          cl_moves, lev_i, lev_f, lev_tab):
     """Closer._advance: the chain to s_new (Closer._config: exactly ``closed`` at s = rest), its
     new bounds (Closer._bounds), its links' displacement bounds added to ``moved`` (with the
     bounds valid over the step: the start's going forward, the end's going back). ``moved``
@@ -596,7 +622,8 @@ def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_
     for a in range(na):
         f = at_f[a]
         q[f_joint[f]] = f_ratio[f] * q[at_lead[a]] + f_offset[f]
-    _bounds(L, inmode, nl, l0, q, nm, mv_joint, mv_vel, na, at_f, at_lead, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+    _bounds(L, inmode, nl, l0, q, nm, mv_joint, mv_vel, na, at_f, at_lead, f_joint, f_ratio, cl_link, cl_moves, lev_i,
+            lev_f, lev_tab)
     if not forward:
         for i in range(nl):
             if inmode[i]:
@@ -606,7 +633,13 @@ def _move(s_new, s_old, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_
 
 
 @njit
-def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s, pg_n, p_go, c_lstart, c_lcount, cl_link, cl_gstart, cl_gcount, cl_geoms, cl_moves, c_dstart, c_dcount, d_joint, d_vel, d_closed, d_speed, d_fstart, d_fcount, f_joint, f_ratio, f_offset, f_break, f_closed, f_vel, lev_i, lev_f, lev_tab, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, pa, pbb, gexact, active, pairs_on, read_order, stop_tol, aim, cand_tol, max_steps, pen, slack, bolder, warm, warm_pair, ev, tv, cand, pair_cand, counts, detached):
+def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, gpad, gbody, gcentre, gradius,
+           pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s, pg_n, p_go, c_lstart, c_lcount,
+           cl_link, cl_gstart, cl_gcount, cl_geoms, cl_moves, c_dstart, c_dcount, d_joint, d_vel, d_closed, d_speed,
+           d_fstart, d_fcount, f_joint, f_ratio, f_offset, f_break, f_closed, f_vel, c_bstart, c_bcount, c_bodies,
+           lev_i, lev_f, lev_tab, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, pa, pbb,
+           gexact, active, pairs_on, read_order, stop_tol, aim, cand_tol, max_steps, pen, slack, bolder, warm,
+           warm_pair, ev, tv, cand, pair_cand, counts, detached):
     """The SceneGraph closing's loop (close.Closer._close), compiled: in each iteration every
     moving chain takes one step, in chain order, against the others where they are."""
     nJ = q.shape[0]
@@ -661,9 +694,14 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
     for c in range(C):
         l0, nl = c_lstart[c], c_lcount[c]
         nm, na, s, rest, limiter, stopped = _remode(
-            q, halted, detached, c_dstart[c], c_dcount[c], d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mv_joint[c], mv_vel[c], mv_drive[c], mv_closed[c], at_f[c], at_lead[c], base, moving, inmode_all[l0:l0 + nl], nl, l0, cl_moves)
-        _bounds(L_all[l0:l0 + nl], inmode_all[l0:l0 + nl], nl, l0, q, nm, mv_joint[c], mv_vel[c], na, at_f[c], at_lead[c], f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+            q, halted, detached, c_dstart[c], c_dcount[c], d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint,
+            f_vel, f_closed, mv_joint[c], mv_vel[c], mv_drive[c], mv_closed[c], at_f[c], at_lead[c], base, moving,
+            inmode_all[l0:l0 + nl], nl, l0, cl_moves)
+        _bounds(L_all[l0:l0 + nl], inmode_all[l0:l0 + nl], nl, l0, q, nm, mv_joint[c], mv_vel[c], na, at_f[c],
+                at_lead[c], f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
         c_nm[c], c_na[c], c_s[c], c_rest[c], c_limiter[c], c_stopped[c] = nm, na, s, rest, limiter, stopped
+    all_bodies = np.arange(nb)
+    _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb, all_bodies)
     steps = max_steps
     exhausted = True
     for it in range(1, max_steps + 1):
@@ -686,11 +724,15 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
             acc_valid, acc_s, rate_valid, trial = c_acc_valid[c], c_acc_s[c], c_rate_valid[c], c_trial[c]
             lo, hi_valid, hi = c_lo[c], c_hi_valid[c], c_hi[c]
             for _once in range(1):  # one step of chain c; `break` ends it
-                # ---------------- measure the mode's links at s (every chain where it is now)
-                _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb)
+                # ---------------- measure the mode's links at s (every chain where it is now: each
+                # chain's bodies are posed again after its step, below)
                 span = s - acc_s if trial else 0.0
                 since = moved_trial[c] if trial else moved
-                _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_geoms, gverts, gstart, gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius, gg_s, gg_n, g_go, pg_s, pg_n, p_go, lb, order, pairs_on, h_pstart, h_pcount, h_partner, h_pair, s_row, s_o, s_a, s_lo, s_hi, 0.5 * stop_tol, active, since, moved, warm, warm_pair, key)
+                _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_geoms, gverts, gstart,
+                            gcount, gpad, gbody, gcentre, gradius, pverts, pstart, pcount, ppad, pcentre, pradius,
+                            gg_s, gg_n, g_go, pg_s, pg_n, p_go, lb, order, pairs_on, h_pstart, h_pcount, h_partner,
+                            h_pair, s_row, s_o, s_a, s_lo, s_hi, 0.5 * stop_tol, active, since, moved, warm,
+                            warm_pair, key)
                 free = not hi_valid
                 if trial:
                     trial = False
@@ -706,7 +748,9 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                         for i in range(nl):
                             if inmode[i] and acc_L[i] > 0.0:
                                 step = min(step, (acc_d[i] - aim) / acc_L[i])
-                        s = _move(acc_s + min(step, rest - acc_s), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                        s = _move(acc_s + min(step, rest - acc_s), s, c, l0, nl, q, L, inmode, moved, pairs_on,
+                                  cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af,
+                                  al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                         for i in range(nl):
                             rate[i] = 1.0
                         rate_valid = True
@@ -729,7 +773,9 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                         break
                     hi = s  # overshoot: bisect back
                     hi_valid = True
-                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount,
+                              cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio,
+                              f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                     break
                 if acc_valid and s > acc_s:  # how fast the gaps closed
                     dspan = s - acc_s
@@ -779,11 +825,13 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                                     ne = _event(ev, ne, fj, _CONTACT if hitmask[fj] else _COUPLED, it, c)
                 if restart:
                     nm, na, s, rest, limiter, stopped = _remode(
-                        q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                        q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel,
+                        f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
                     if stopped:
                         break
                     acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
-                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab, gaps, acc_d, acc_L)
+                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i,
+                        lev_f, lev_tab, gaps, acc_d, acc_L)
                     free = True
                 if s >= rest:  # a mover reached its closed position (Closer._at_limit)
                     while not stopped and s >= rest:
@@ -798,15 +846,19 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                                     halted[fj] = True
                                     ne = _event(ev, ne, fj, _COUPLED, it, c)
                         nm, na, s, rest, limiter, stopped = _remode(
-                            q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                            q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel,
+                            f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
                     if stopped:
                         break
                     acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
-                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab, gaps, acc_d, acc_L)
+                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i,
+                        lev_f, lev_tab, gaps, acc_d, acc_L)
                     free = True
                 lo = s
                 if not free:
-                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                    s = _move(0.5 * (lo + hi), s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount,
+                              cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio,
+                              f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
                     break
                 ds = INF
                 for i in range(nl):
@@ -824,10 +876,13 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                 if ds >= r:
                     ds = r
                     trial = False
-                s = _move(s + ds, s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj, mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link, cl_moves, lev_i, lev_f, lev_tab)
+                s = _move(s + ds, s, c, l0, nl, q, L, inmode, moved, pairs_on, cl_gstart, cl_gcount, cl_geoms, nm, mj,
+                          mvv, mdr, mcl, base, rest, limiter, na, af, al, f_joint, f_ratio, f_offset, cl_link,
+                          cl_moves, lev_i, lev_f, lev_tab)
                 if trial and pairs_on:
                     for g in range(G):
                         moved_trial[c, g] = moved[g]
+            _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb, c_bodies[c_bstart[c]:c_bstart[c] + c_bcount[c]])
             c_nm[c], c_na[c], c_s[c], c_rest[c], c_limiter[c], c_stopped[c] = nm, na, s, rest, limiter, stopped
             c_acc_valid[c], c_acc_s[c], c_rate_valid[c], c_trial[c] = acc_valid, acc_s, rate_valid, trial
             c_lo[c], c_hi_valid[c], c_hi[c] = lo, hi_valid, hi
@@ -847,7 +902,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                 halted[fj] = True
                 ne = _event(ev, ne, fj, _COUPLED, max_steps + 1, c)
     # ---------------- the pairs SceneGraph is to read at the final configuration
-    _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb)
+    _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb, all_bodies)
     nc = 0
     for o in range(read_order.shape[0]):  # static geometries first, as the SceneGraph closing reads
         h = read_order[o]
@@ -870,7 +925,8 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                 if gg_s is None:
                     v = gjk_distance_warm(A, R, p, B, warm[h, k])
                 else:
-                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                    v = _distance(A, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]],
+                                  gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]], 
                                   R, p, B, pg_s[p_go[k, 0]:p_go[k, 0] + p_go[k, 1]],
                                   pg_n[p_go[k, 2]:p_go[k, 2] + p_go[k, 3]], warm[h, k])
                 near = v - gpad[h] - ppad[k] <= cand_tol
@@ -901,9 +957,11 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                 if gg_s is None:  # no large hull in this scene: every support scanned
                     v = gjk_distance_warm(Ah, Rr, pr, Bk, warm_pair[i])
                 else:
-                    v = _distance(Ah, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]], gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]],
+                    v = _distance(Ah, gg_s[g_go[h, 0]:g_go[h, 0] + g_go[h, 1]],
+                                  gg_n[g_go[h, 2]:g_go[h, 2] + g_go[h, 3]], 
                                   Rr, pr, Bk,
-                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]], warm_pair[i])
+                                  gg_s[g_go[k, 0]:g_go[k, 0] + g_go[k, 1]], gg_n[g_go[k, 2]:g_go[k, 2] + g_go[k, 3]],
+                                  warm_pair[i])
                 near = v - gpad[h] - gpad[k] <= cand_tol
             if near:
                 pair_cand[npc] = i
@@ -916,7 +974,8 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
 
 
 @njit
-def _restart(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab, gaps, acc_d, acc_L):
+def _restart(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f,
+             lev_tab, gaps, acc_d, acc_L):
     """Closer._restart: the new mode's bounds, its links' gaps certified as its first step's
     start; returns (acc_s, acc_valid, lo, hi_valid, trial, rate_valid)."""
     _bounds(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
