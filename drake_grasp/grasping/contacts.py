@@ -96,6 +96,8 @@ class ContactReader:
         self._mesh = (mesh.tri, mesh.grid, mesh.index)
         pieces = PieceTables(scene.piece_planes)
         self._tables = (float(self.merge ** 2), *self._mesh, pieces.planes, pieces.index, pieces.table)
+        # compiled (or loaded from numba's cache) now, at setup, not in a search's first closing
+        read_kernel(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros(0), np.empty((0, 3)), *self._tables)
 
     def read(self, pairs) -> tuple[Contact, ...]:
         """The contacts of SignedDistancePairs (hand–object; others are ignored)."""
