@@ -463,11 +463,7 @@ class Closer:
         sim, engine, hand = self.sim, self.engine, self.hand
         cfg = sim.config
         tol = cfg.contact_tolerance
-        s_pre = hand.check_preshape(preshape)
-        q0 = hand.open_joints(s_pre, checked=True)
-        pos = sim.open_positions(X_OH, q0)
-        scene = sim.scene
-        scene.set_positions(pos)
+        s_pre, q0, pos = self._open(X_OH, preshape)
         engine.use(sim.query_all)
         engine.sphere_gaps(range(len(engine.geoms)))  # the open hand = the first closing step
         engine.open_hand(tuple(s_pre.tolist()))
@@ -598,6 +594,16 @@ class Closer:
         return ClosedHand(np.array(q), stops, tuple(dict.fromkeys(touched)), contacts,
                           env_contact or env_fingers, steps, broke)
 
+    def _open(self, X_OH: np.ndarray, preshape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(preshape, open joints, the plant positions) of the open hand at X_OH, written into
+        the scene's own context (where a closing leaves it)."""
+        hand, sim = self.hand, self.sim
+        s_pre = hand.check_preshape(preshape)
+        q0 = hand.open_joints(s_pre, checked=True)
+        pos = sim.open_positions(X_OH, q0)
+        sim.scene.set_positions(pos)
+        return s_pre, q0, pos
+
     def _compiled(self, X_OH: np.ndarray, preshape, pairs: bool) -> ClosedHand:
         """:meth:`_close` with its steps in the compiled loop (:mod:`drake_grasp.grasping.sweep`),
         hand pairs (``pairs``) in every step; the contacts from SceneGraph at the closed hand.
@@ -606,10 +612,7 @@ class Closer:
         sim, engine, hand = self.sim, self.engine, self.hand
         cfg = sim.config
         tol = cfg.contact_tolerance
-        s_pre = hand.check_preshape(preshape)
-        q0 = hand.open_joints(s_pre, checked=True)
-        pos = sim.open_positions(X_OH, q0)
-        sim.scene.set_positions(pos)  # the scene's context: the open hand
+        s_pre, q0, pos = self._open(X_OH, preshape)
         active = None
         if engine.self_pairs:
             key = tuple(s_pre.tolist())

@@ -824,14 +824,12 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                                     halted[fj] = True
                                     ne = _event(ev, ne, fj, _CONTACT if hitmask[fj] else _COUPLED, it, c)
                 if restart:
-                    nm, na, s, rest, limiter, stopped = _remode(
+                    nm, na, s, rest, limiter, stopped, acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _new_mode(
                         q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel,
-                        f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                        f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves, L, f_ratio,
+                        cl_link, lev_i, lev_f, lev_tab, gaps, acc_d, acc_L)
                     if stopped:
                         break
-                    acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
-                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i,
-                        lev_f, lev_tab, gaps, acc_d, acc_L)
                     free = True
                 if s >= rest:  # a mover reached its closed position (Closer._at_limit)
                     while not stopped and s >= rest:
@@ -845,14 +843,12 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                                 if not halted[fj] and not detached[fj]:
                                     halted[fj] = True
                                     ne = _event(ev, ne, fj, _COUPLED, it, c)
-                        nm, na, s, rest, limiter, stopped = _remode(
-                            q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel,
-                            f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+                        nm, na, s, rest, limiter, stopped, acc_s, acc_valid, lo, hi_valid, trial, rate_valid = \
+                            _new_mode(q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount,
+                                      f_joint, f_vel, f_closed, mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0,
+                                      cl_moves, L, f_ratio, cl_link, lev_i, lev_f, lev_tab, gaps, acc_d, acc_L)
                     if stopped:
                         break
-                    acc_s, acc_valid, lo, hi_valid, trial, rate_valid = _restart(
-                        L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i,
-                        lev_f, lev_tab, gaps, acc_d, acc_L)
                     free = True
                 lo = s
                 if not free:
@@ -974,15 +970,22 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
 
 
 @njit
-def _restart(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f,
-             lev_tab, gaps, acc_d, acc_L):
-    """Closer._restart: the new mode's bounds, its links' gaps certified as its first step's
-    start; returns (acc_s, acc_valid, lo, hi_valid, trial, rate_valid)."""
-    _bounds(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f, lev_tab)
-    for i in range(nl):
-        acc_d[i] = gaps[i]
-        acc_L[i] = L[i]
-    return 0.0, True, 0.0, False, False, False
+def _new_mode(q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed,
+              mj, mvv, mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves, L, f_ratio, cl_link, lev_i, lev_f,
+              lev_tab, gaps, acc_d, acc_L):
+    """Closer._mode then Closer._restart: the chain's new mode at q and, unless it stopped, its
+    bounds and its links' gaps certified as the start of its first step. Returns (movers,
+    attached, s, rest, limiter, stopped, acc_s, acc_valid, lo, hi_valid, trial, rate_valid)."""
+    nm, na, s, rest, limiter, stopped = _remode(
+        q, halted, detached, d0, nd, d_joint, d_vel, d_closed, d_fstart, d_fcount, f_joint, f_vel, f_closed, mj, mvv,
+        mdr, mcl, af, al, base, moving, inmode, nl, l0, cl_moves)
+    if not stopped:
+        _bounds(L, inmode, nl, l0, q, nm, mj, mvv, na, af, al, f_joint, f_ratio, cl_link, cl_moves, lev_i, lev_f,
+                lev_tab)
+        for i in range(nl):
+            acc_d[i] = gaps[i]
+            acc_L[i] = L[i]
+    return nm, na, s, rest, limiter, stopped, 0.0, True, 0.0, False, False, False
 
 
 @njit
