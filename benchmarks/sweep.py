@@ -11,7 +11,7 @@ read included). Agreement: the share of closings with the same stops, the same t
 joints equal within 1e-3 rad/m and the same number of contacts; "apart" counts the closings
 whose closed hands have no two checked links within the contact tolerance (where they do,
 the closing is redone with hand pairs and which finger reaches which first is a race the two
-closings may decide differently). The compile time of the first process is reported apart.
+closings may decide differently).
 
 Writes ``benchmarks/results/sweep.md``.
 """
@@ -69,16 +69,11 @@ def main() -> None:
 
     load0 = os.getloadavg()
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    t = time.perf_counter()
-    import drake_grasp.grasping.sweep as sweep_module  # noqa: F401  (numba import)
-    import_s = time.perf_counter() - t
-    rows, compile_s = [], None
+    rows = []
     for scene in args.scenes:
         planner, got = record(scene, args.iterations, args.closings)
         base = planner.simulator.config
-        t = time.perf_counter()
         sims = {"compiled": GraspSimulator(planner.scene, dataclasses.replace(base, sweep="compiled"))}
-        compile_s = time.perf_counter() - t if compile_s is None else compile_s
         sims["scenegraph"] = GraspSimulator(planner.scene, dataclasses.replace(base, sweep="scenegraph"))
         assert sims["compiled"].closer.sweep is not None
         best = {name: np.inf for name in sims}
@@ -124,9 +119,8 @@ def main() -> None:
         "checked links within the contact tolerance (\"apart\"); where fingers end at each other the "
         "closing is redone with hand pairs and which finger reaches which first may differ.",
         "",
-        f"numba import {import_s:.2f} s; the first simulator's setup, which compiles the kernel or loads it "
-        f"from the cache, {compile_s:.1f} s in this process (a first process on a machine compiles, "
-        "~20 s; later ones load the cache).",
+        "The kernels are compiled (or loaded from numba's cache) when the first planner is built, before "
+        "any timing (a first process on a machine compiles them: 20-40 s).",
         "",
         "| scene | closings | compiled [µs] | scenegraph [µs] | speed-up | apart | same stops | same touched "
         "| joints within 1e-3 | same contact count |",
