@@ -212,29 +212,22 @@ class DistanceEngine:
     def open_hand(self, preshape_key) -> None:
         """At the open hand (after :meth:`sphere_gaps`): leaves out of this closing the hand
         pairs that overlap there and those whose swept regions are disjoint
-        (``HandKinematics.swept``: they cannot meet however the hand closes). Cached per
-        preshape: the open hand depends on it only."""
+        (``HandKinematics.swept``: they cannot meet however the hand closes). The pairs are
+        cached per preshape (the open hand's shape depends on it only); the swept slabs, in the
+        world, follow the palm at every closing (a cache of them kept the first closing's palm
+        pose for the back-off loop's later ones: exact for the Barrett fingers, whose axes are
+        perpendicular to the approach axis along which the palm backs off; not in general)."""
         if not self.self_pairs:
             return
-        if self._open_cache is not None and self._open_cache[0] == preshape_key:
-            self._pair_off, self._slab = self._open_cache[1], self._open_cache[2]
-            self._slab_skip = {}
-            return
-        scene = self.scene
-        kin, plant, ctx = scene.kinematics, scene.plant, scene.plant_context
-        regions = {}
-        for k, name in enumerate(self.link_names):
-            sw = kin.swept(name)
-            if sw is None:
-                continue
-            P, o, a, R, slab = sw
-            X = plant.EvalBodyPoseInWorld(ctx, P)
-            regions[k] = (X.multiply(o), X.rotation().multiply(a), R, slab)
+        regions = self._regions()  # in the world: the palm moves between closings of one preshape
         self._slab = {h: (regions[int(self.link_of[h])][0], regions[int(self.link_of[h])][1])
                       + tuple(regions[int(self.link_of[h])][3])
                       for h in range(len(self.geoms))
                       if int(self.link_of[h]) in regions and regions[int(self.link_of[h])][3] is not None}
         self._slab_skip = {}
+        if self._open_cache is not None and self._open_cache[0] == preshape_key:
+            self._pair_off = self._open_cache[1]
+            return
         off = set(self.never)
         pair = self._pair
         for i, (a, b) in enumerate(self.self_pairs):
@@ -250,7 +243,22 @@ class DistanceEngine:
                 if overlap:
                     off.add(i)
         self._pair_off = off
-        self._open_cache = (preshape_key, off, self._slab)
+        self._open_cache = (preshape_key, off)
+
+    def _regions(self) -> dict:
+        """link index -> (o_W, a_W, R, slab) of the region the link sweeps (HandKinematics.swept)
+        at the open hand in the scene's context."""
+        scene = self.scene
+        kin, plant, ctx = scene.kinematics, scene.plant, scene.plant_context
+        regions = {}
+        for k, name in enumerate(self.link_names):
+            sw = kin.swept(name)
+            if sw is None:
+                continue
+            P, o, a, R, slab = sw
+            X = plant.EvalBodyPoseInWorld(ctx, P)
+            regions[k] = (X.multiply(o), X.rotation().multiply(a), R, slab)
+        return regions
 
     @property
     def pair_off(self) -> frozenset:
