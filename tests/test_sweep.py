@@ -133,3 +133,27 @@ def test_a_hand_with_a_cylinder_finger_closes_on_scenegraph(tmp_path):
     assert sim.closer.sweep is None
     (X, pre), = _starts(sim, 1, seed=0)
     assert sim.close(X, pre).stops
+
+
+@pytest.mark.parametrize("hand", ["barrett", "gripper", "shadow"])
+def test_open_hand_pairs_match_the_distance_engine(hand):
+    """The kernel's choice of the hand pairs a closing checks (Sweep.open_pairs) is
+    DistanceEngine.open_hand's, on random preshapes: pairs no closing brings together, pairs
+    whose swept regions are disjoint, pairs overlapping in the open hand are left out."""
+    sim = GraspSimulator(GraspScene(load_object("cube"), hand=hand), CFG)
+    engine, model = sim.engine, sim.hand
+    rng = np.random.default_rng(0)
+    X = np.eye(4)
+    X[:3, 3] = [0.0, 0.0, 1.0]
+    for t in range(25):
+        s = model.preshape_lower + rng.random(len(model.preshape_lower)) * (model.preshape_upper - model.preshape_lower)
+        q0 = model.open_joints(s)
+        sim.scene.set_positions(sim.open_positions(X, q0))
+        engine.use(sim.query_all)
+        engine.sphere_gaps(range(len(engine.geoms)))
+        engine.open_hand(("test", t))
+        reference = np.ones(len(engine.self_pairs), dtype=bool)
+        reference[list(engine.pair_off)] = False
+        active, unsure = sim.closer.sweep.open_pairs(q0, model.palm_body_pose(X))
+        assert not unsure  # every shipped hand's closing links are represented exactly
+        np.testing.assert_array_equal(active, reference)

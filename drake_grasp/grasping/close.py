@@ -613,22 +613,24 @@ class Closer:
         cfg = sim.config
         tol = cfg.contact_tolerance
         s_pre, q0, pos = self._open(X_OH, preshape)
+        X_WP = hand.palm_body_pose(X_OH)
         active = None
         if engine.self_pairs:
             key = tuple(s_pre.tolist())
-            if not engine.open_hand_known(key):
-                engine.use(sim.query_all)
-                engine.sphere_gaps(range(len(engine.geoms)))
-                engine.open_hand(key)
-            if self._active_key != key:  # this preshape's checked hand pairs
-                self._active = np.ones(len(engine.self_pairs), dtype=bool)
-                self._active[list(engine.pair_off)] = False
-                self._active_key = key
+            if self._active_key != key:  # this preshape's checked hand pairs (DistanceEngine.open_hand)
+                active, unsure = self.sweep.open_pairs(q0, X_WP)
+                pair = sim.query_all.ComputeSignedDistancePairClosestPoints  # the open hand
+                for i in unsure:
+                    a, b = engine.self_pairs[i]
+                    try:
+                        active[i] = pair(engine.geoms[a], engine.geoms[b]).distance >= -1e-6
+                    except RuntimeError:  # FCL's GJK on overlapping boxes
+                        active[i] = False
+                self._active, self._active_key = active, key
             active = self._active
         stop_tol = cfg.approach_tolerance
         q, stops, touched, cand, pair_cand, steps, detached = self.sweep.close(
-            q0, hand.palm_body_pose(X_OH), stop_tol, 0.25 * stop_tol, tol + CANDIDATE_MARGIN,
-            cfg.max_close_steps, active, pairs)
+            q0, X_WP, stop_tol, 0.25 * stop_tol, tol + CANDIDATE_MARGIN, cfg.max_close_steps, active, pairs)
         pos[self._joint_slots] = q
         sim.set_close(pos)
         query = sim.query_close

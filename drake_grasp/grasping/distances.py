@@ -265,10 +265,6 @@ class DistanceEngine:
         """Indices of the hand pairs left out of this closing (:meth:`open_hand`)."""
         return frozenset(self._pair_off)
 
-    def open_hand_known(self, preshape_key) -> bool:
-        """Whether :meth:`open_hand` already holds this preshape's pairs (then nothing to do)."""
-        return self._open_cache is not None and self._open_cache[0] == preshape_key
-
     def _may_meet(self, a: int, b: int, regions: dict) -> bool:
         """False when the swept regions of geometries a and b (a static geometry's region is
         its bounding sphere now) are disjoint."""

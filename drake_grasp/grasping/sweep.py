@@ -298,6 +298,29 @@ class Sweep:
             s_a.append(np.asarray(a, dtype=float))
             s_lo.append(float(lo))
             s_hi.append(float(hi))
+        # per geometry the region its link sweeps while closing (HandKinematics.swept: a ball about
+        # a point of the top driven joint's axis, cut by the slab when the axes are parallel), or
+        # for a geometry that does not move its bounding sphere (DistanceEngine's): the pairs
+        # whose regions are disjoint are left out of a closing (DistanceEngine.open_hand)
+        r_i, r_f = [], []
+        for h, gid in enumerate(engine.geoms):
+            link = engine.link_names[engine.link_of[h]]
+            sw = kin.swept(link)
+            if sw is None:
+                c_B = inspector.GetPoseInFrame(gid).multiply(engine.centre_G[h])
+                r_i.append((0, body_index.get(link, -1) + 1, 0))
+                r_f.append((*c_B, 0.0, 0.0, 0.0, float(engine.radius[h]), 0.0, 0.0))
+            else:
+                body, o, a, R_sw, slab = sw
+                row = body_index.get(body.name(), -1) + 1 if body.name() != palm else 0
+                lo, hi = slab if slab is not None else (0.0, 0.0)
+                r_i.append((1, row, int(slab is not None)))
+                r_f.append((*np.asarray(o, dtype=float), *np.asarray(a, dtype=float), float(R_sw), float(lo),
+                            float(hi)))
+        self._regions = (np.array(r_i, dtype=np.int64).reshape(G, 3), np.array(r_f, dtype=float).reshape(G, 9))
+        never = np.zeros(len(engine.self_pairs), dtype=np.bool_)
+        never[list(closer.never_meet) + list(closer.by_design)] = True
+        self._never = never
         self._partners = (ints(h_pstart), ints(h_pcount), ints(h_partner), ints(h_pair), ints(s_row),
                           np.array(s_o, dtype=float).reshape(G, 3), np.array(s_a, dtype=float).reshape(G, 3),
                           floats(s_lo), floats(s_hi))
@@ -335,6 +358,20 @@ class Sweep:
                         "20-40 s (cached in %s)", CACHE_DIR)
         hand = closer.hand
         self.close(hand.open_joints(hand.preshape_lower), np.eye(4), 5e-4, 1.25e-4, 1e-3, 0)
+
+    def open_pairs(self, q0, X_WP) -> tuple[np.ndarray, list[int]]:
+        """DistanceEngine.open_hand in the kernel: (active (n_pairs,) bool, [pair index] that
+        need SceneGraph) for the open hand q0 with the palm body at X_WP. A pair is left out
+        when no closing can bring it together (Closer._never_meet, by design), when its links'
+        swept regions are disjoint, or when it overlaps in the open hand by more than 1 µm (for a
+        pair with a shape the loop does not represent, SceneGraph decides: returned apart)."""
+        active = np.zeros(self.num_pairs, dtype=np.bool_)
+        unsure = np.zeros(self.num_pairs, dtype=np.bool_)
+        pa, pbb, gexact = self._partners[9:12]
+        _open_pairs(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(X_WP, dtype=float), *self._fk,
+                    self._geoms[0], self._geoms[1], self._geoms[2], self._geoms[3], self._geoms[4], *self._regions,
+                    pa, pbb, gexact, self._never, self._warm_pair, active, unsure)
+        return active, np.flatnonzero(unsure).tolist()
 
     def close(self, q0, X_WP, stop_tol: float, aim: float, candidate_tol: float, max_steps: int,
               active_pairs: np.ndarray | None = None, pairs_in_steps: bool = False):
@@ -967,6 +1004,67 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
     counts[0] = ne
     counts[1] = nt
     counts[2] = steps
+
+
+@njit
+def _open_pairs(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, gpad, gbody, r_i, r_f, pa, pbb,
+                gexact, never, warm_pair, active, unsure):
+    """Sweep.open_pairs (DistanceEngine.open_hand and _may_meet, compiled)."""
+    nb = parent.shape[0]
+    Rb = np.empty((nb + 1, 3, 3))
+    pb = np.empty((nb + 1, 3))
+    _fk(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, Rb, pb, np.arange(nb))
+    G = gstart.shape[0]
+    o = np.empty((G, 3))  # the regions in the world
+    a = np.empty((G, 3))
+    for h in range(G):
+        R = Rb[r_i[h, 1]]
+        p = pb[r_i[h, 1]]
+        for x in range(3):
+            o[h, x] = R[x, 0] * r_f[h, 0] + R[x, 1] * r_f[h, 1] + R[x, 2] * r_f[h, 2] + p[x]
+            a[h, x] = R[x, 0] * r_f[h, 3] + R[x, 1] * r_f[h, 4] + R[x, 2] * r_f[h, 5]
+    Rr = np.empty((3, 3))
+    pr = np.empty(3)
+    for i in range(pa.shape[0]):
+        active[i] = False
+        unsure[i] = False
+        if never[i]:
+            continue
+        g1, g2 = pa[i], pbb[i]
+        # _may_meet: the balls, then each slab against the other region
+        dx, dy, dz = o[g1, 0] - o[g2, 0], o[g1, 1] - o[g2, 1], o[g1, 2] - o[g2, 2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) > r_f[g1, 6] + r_f[g2, 6]:
+            continue
+        meet = True
+        for side in range(2):
+            X, Y = (g1, g2) if side == 0 else (g2, g1)
+            if not (r_i[X, 0] == 1 and r_i[X, 2] == 1):
+                continue
+            c = a[X, 0] * (o[Y, 0] - o[X, 0]) + a[X, 1] * (o[Y, 1] - o[X, 1]) + a[X, 2] * (o[Y, 2] - o[X, 2])
+            cos = a[X, 0] * a[Y, 0] + a[X, 1] * a[Y, 1] + a[X, 2] * a[Y, 2]
+            if r_i[Y, 0] == 1 and r_i[Y, 2] == 1 and abs(abs(cos) - 1.0) < 1e-9:
+                lo, hi = (r_f[Y, 7], r_f[Y, 8]) if cos > 0 else (-r_f[Y, 8], -r_f[Y, 7])
+                lo, hi = c + lo, c + hi
+            else:
+                lo, hi = c - r_f[Y, 6], c + r_f[Y, 6]
+            if hi < r_f[X, 7] or lo > r_f[X, 8]:
+                meet = False
+        if not meet:
+            continue
+        active[i] = True  # unless they overlap in the open hand
+        if not (gexact[g1] and gexact[g2]):
+            unsure[i] = True
+            continue
+        R1, p1 = Rb[gbody[g1]], pb[gbody[g1]]
+        R2, p2 = Rb[gbody[g2]], pb[gbody[g2]]
+        for x in range(3):
+            for y in range(3):
+                Rr[x, y] = R2[0, x] * R1[0, y] + R2[1, x] * R1[1, y] + R2[2, x] * R1[2, y]
+            pr[x] = R2[0, x] * (p1[0] - p2[0]) + R2[1, x] * (p1[1] - p2[1]) + R2[2, x] * (p1[2] - p2[2])
+        d = gjk_distance_warm(gverts[gstart[g1]:gstart[g1] + gcount[g1]], Rr, pr,
+                              gverts[gstart[g2]:gstart[g2] + gcount[g2]], warm_pair[i]) - gpad[g1] - gpad[g2]
+        if d < -1e-6:
+            active[i] = False
 
 
 @njit
