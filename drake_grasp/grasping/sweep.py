@@ -357,7 +357,10 @@ class Sweep:
             log.warning("compiling the closing kernel and the contact reader: once per installation, "
                         "20-40 s (cached in %s)", CACHE_DIR)
         hand = closer.hand
-        self.close(hand.open_joints(hand.preshape_lower), np.eye(4), 5e-4, 1.25e-4, 1e-3, 0)
+        q0 = hand.open_joints(hand.preshape_lower)
+        self.close(q0, np.eye(4), 5e-4, 1.25e-4, 1e-3, 0)
+        if self.num_pairs:
+            self.open_pairs(q0, np.eye(4))
 
     def open_pairs(self, q0, X_WP) -> tuple[np.ndarray, list[int]]:
         """DistanceEngine.open_hand in the kernel: (active (n_pairs,) bool, [pair index] that
