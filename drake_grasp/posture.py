@@ -158,22 +158,30 @@ def palm_pose(x_sp, rho_h: float) -> np.ndarray:
         (4, 4) homogeneous transform; its z column is z_h (eq. 19), its origin o_h (eq. 17),
         its x column the θ4-rotated reference described in the module docstring.
     """
-    x = split_x_sp(x_sp)[0]  # [θ1 θ2 θ4 q1 q2 ρs]
+    x = split_x_sp(x_sp)[0]  # [θ1 θ2 θ4 q1 q2 ρs], validated once (the search calls this per posture)
     rho_h = float(rho_h)
     if not np.isfinite(rho_h) or rho_h <= x[5]:
         raise InputError(f"rho_h must exceed rho_s = {x[5]:.6g} m, got {rho_h!r}; "
                          "use approach_radius(object radius, hand reach)")
-    o_h = palm_position(x, rho_h)
-    z_h = target_point(x) - o_h
+    o_h = rho_h * _unit_spherical(x[0], x[1])  # palm_position (eq. 17)
+    z_h = x[5] * _unit_spherical(x[3], x[4]) - o_h  # target_point (eq. 18) - o_h
     z_h /= np.linalg.norm(z_h)
     e_phi = np.array([-np.sin(x[0]), np.cos(x[0]), 0.0])
     x_ref = e_phi - (e_phi @ z_h) * z_h
     x_ref /= np.linalg.norm(x_ref)
-    x_h = np.cos(x[2]) * x_ref + np.sin(x[2]) * np.cross(z_h, x_ref)
-    y_h = np.cross(z_h, x_h)
+    x_h = np.cos(x[2]) * x_ref + np.sin(x[2]) * _cross(z_h, x_ref)
+    y_h = _cross(z_h, x_h)
     X_OH = np.eye(4)
     X_OH[:3, 0], X_OH[:3, 1], X_OH[:3, 2], X_OH[:3, 3] = x_h, y_h, z_h, o_h
     return X_OH
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors, as numpy's cross computes it (the same products and differences:
+    the same bits) without its generic machinery (~15 µs a call)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _unit_spherical(azimuth: float, polar: float) -> np.ndarray:

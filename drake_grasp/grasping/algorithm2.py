@@ -122,6 +122,7 @@ class GraspSimulator:
         # X_AH: the approach frame A (z along the approach axis) to H, identity for a = +z
         R_HA = RotationMatrix.MakeFromOneVector(self.approach_axis, 2).matrix()
         self._R_AH = np.eye(3) if np.allclose(self.approach_axis, [0, 0, 1]) else R_HA.T
+        self._turn_approach = not np.allclose(self._R_AH, np.eye(3))
         self.closer = Closer(self)
         self.driven_links = self.closer.driven_links
         self._pos = np.zeros(hand.num_positions)
@@ -157,7 +158,7 @@ class GraspSimulator:
                              f"{' ' if k else ''}θ4 q1 q2 ρs] for hand {self.hand.desc.name!r}, got shape {x.shape}")
         preshape = split_x_sp(x)[1]
         X = palm_pose(x, self.rho_h)
-        if not np.allclose(self._R_AH, np.eye(3)):
+        if self._turn_approach:
             X[:3, :3] = X[:3, :3] @ self._R_AH
         try:
             preshape = self.hand.check_preshape(preshape)
