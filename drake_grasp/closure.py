@@ -74,6 +74,7 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
+from drake_grasp.closure_kernels import FILL_MAX, fill_small, structured_16
 from drake_grasp.contacts import (
     _SKEW_MAP,
     _check_frames,
@@ -367,52 +368,26 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     :meth:`ForceClosureLP._fill`), and |e_a × e_b| <= 3 scale²: a plane that the torques
     (for pointed sectors, already the bounding ones) pass by more than the bounded margin
     passes, and one with no torque on a side fails, without computing scale or |u|; only
-    the cases in between take the exact margin. ``skew`` holds the arms d_i as the flattened
+    the cases in between take the exact margin (compiled: :func:`closure_kernels.structured_16`,
+    the same arithmetic as the numpy code it replaced). ``skew`` holds the arms d_i as the flattened
     rows d_i × e_c. A sector with a face within 1e-12 (relative) of d_i (d_i on the cone's
     boundary: a half plane, or a vanishing arm) returns None: the caller then runs the
     all-pairs test.
     """
-    X = W_flat[plan.faces]
-    T = X[0]  # (c*m, 3) the others' torques
-    h = np.vecdot(T, X[1])
-    m, flat = plan.m, h.tolist()  # plain Python is faster than numpy on these few numbers
-    rows = [flat[i:i + m] for i in range(0, len(flat), m)]
-    low, high = [min(row) for row in rows], [max(row) for row in rows]
-    eps = 1e-12 * max(max(high), -min(low))
-    if not eps > 0.0:
-        return None
-    for r, (lo, hi) in enumerate(zip(low, high)):
-        if lo > eps or hi < -eps:  # contact r's torques fill the plane ⊥ d_r
-            u = skew[plan.arms[plan.others[r]]]  # d_r
-            p = (T @ u).tolist()
-            side = min(max(p), -min(p))  # the less-occupied side of the plane
-            norm = math.hypot(*u.tolist())
-            if side > norm * (tol * bound):
-                return True
-            if not side > 0.0:
-                return False
-            return side > norm * (tol * float(np.abs(T).max()))
-        if not (lo < -eps and hi > eps):
-            return None
-    if plan.extreme_pairs is None:
-        return None
-    positive = h > 0.0  # edge j bounds contact r's sector iff faces j-1 and j have opposite signs
-    E = T[positive != positive[plan.previous]]  # (2c, 3) the bounding torques, two per contact in order
-    if E.shape[0] != 2 * len(rows):
-        return None
-    # row b of E @ K(e_a) is e_a × e_b (K: the skew rows): every ordered pair in one matmul, both signs
-    U = np.matmul(E, (E @ _SKEW_MAP).reshape(-1, 3, 3)).reshape(-1, 3)[plan.extreme_pairs]
-    # how far the bounding torques reach on the side each u points to: they are among the
-    # torques, so a plane they pass clearly, the whole set passes
-    if float((U @ E.T).max(axis=1).min()) > 3.0 * tol * bound ** 3:  # at the largest possible margin
-        return True
-    top = (U @ T.T).max(axis=1)  # the exact test: every torque, the margin at the true scale
-    scale = float(np.abs(T).max())
-    norm = np.sqrt(np.vecdot(U, U))
-    keep = norm > 1e-12 * scale * scale  # two bounding torques parallel: no plane (the rule)
-    if ((top <= norm * (tol * scale)) & keep).any():
-        return False
-    return bool(keep.any())
+    code, r = structured_16(W_flat.reshape(-1, plan.m, 6), plan.others, tol, 3.0 * tol * bound ** 3,
+                            plan.extreme_pairs is not None)
+    if code == 2:  # contact others[r]'s torques fill the plane ⊥ d_r: one plane, u = d_r
+        T = W_flat[plan.torques].reshape(-1, 3)
+        u = skew[plan.arms[plan.others[r]]]
+        p = (T @ u).tolist()
+        side = min(max(p), -min(p))  # the less-occupied side of the plane
+        norm = math.hypot(*u.tolist())
+        if side > norm * (tol * bound):
+            return True
+        if not side > 0.0:
+            return False
+        return side > norm * (tol * float(np.abs(T).max()))
+    return None if code < 0 else code == 1
 
 
 def condition_16(torques: np.ndarray, arms: np.ndarray | None = None, tol: float = TOL16) -> bool:
@@ -513,6 +488,8 @@ class ForceClosureLP:
         self._W_flat = self._W.reshape(-1)
         # G[i] = [[x_i, d_i × x_i], [y_i, d_i × y_i], [z_i, d_i × z_i]]: W[i] = S G[i] in one matmul
         self._G = np.zeros((self.n, 3, 6))
+        self._F = np.zeros((self.n, 3, 3))  # the frame rows and the arms' skew rows, filled by fill_small
+        self._skew = np.zeros(9 * self.n)
         self._bound = 0.0  # an upper bound on every torque component |t_ijc| (see _fill)
         self._weights = {}  # reduction contact k -> cost weights f (n on contact k, 1 elsewhere)
         self._plans = {}  # reduction contact k -> _Plan16
@@ -634,7 +611,22 @@ class ForceClosureLP:
 
     def _fill(self, points, normals, mu, k, scaling, frames) -> tuple[np.ndarray, np.ndarray]:
         """Fills W with [v_ij, t_ij] (torques about p_k, scaled); returns the frame rows (n, 3, 3)
-        and the flattened skew rows (9n,) of the scaled arms d_i (see :class:`_Plan16`)."""
+        and the flattened skew rows (9n,) of the scaled arms d_i (see :class:`_Plan16`).
+
+        Up to FILL_MAX contacts without given frames, one compiled call
+        (:func:`closure_kernels.fill_small`: the same bits as the numpy steps, which serve the
+        rest); its two arrays are the program's buffers, overwritten by the next solve."""
+        if mu != self._template_key[0] or scaling != self._template_key[1]:  # skip the cache lookup
+            self._template, self._template_key = cone_template(self.m, mu, scaling), (mu, scaling)
+            # |t_ijc| <= |d_i| |v_ij| <= sqrt(3) max_j |s_j| (the arms' components are <= 1 now)
+            self._bound = math.sqrt(3.0) * float(np.sqrt((self._template ** 2).sum(axis=1)).max()) * (1.0 + 1e-9)
+        if frames is None and self.n <= FILL_MAX:  # compiled, the same bits as the numpy steps below
+            fill_small(points, normals, k, self._template, self._F, self._skew, self._G, self._W)
+            return self._F, self._skew
+        return self._fill_numpy(points, normals, k, frames)
+
+    def _fill_numpy(self, points, normals, k, frames) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_fill` in numpy (given frames, or more than FILL_MAX contacts); the cone template is set."""
         F = _frame_rows(normals) if frames is None else np.asarray(frames, dtype=float).transpose(0, 2, 1)
         arm_map = self._plan(k).arm_map
         if arm_map is not None:
@@ -647,10 +639,6 @@ class ForceClosureLP:
         size = float(skew.max())
         if size > 0.0:
             skew *= 1.0 / size
-        if mu != self._template_key[0] or scaling != self._template_key[1]:  # skip the cache lookup
-            self._template, self._template_key = cone_template(self.m, mu, scaling), (mu, scaling)
-            # |t_ijc| <= |d_i| |v_ij| <= sqrt(3) max_j |s_j| (the arms' components are <= 1 now)
-            self._bound = math.sqrt(3.0) * float(np.sqrt((self._template ** 2).sum(axis=1)).max()) * (1.0 + 1e-9)
         # v_ij = s_j R_iᵀ = Σ_l s_jl F_il and t_ij = d_i × v_ij = Σ_l s_jl (d_i × F_il): W[i] = S G[i]
         G = self._G
         G[:, :, :3] = F

@@ -28,7 +28,7 @@ from drake_grasp.objects import default_cache_dir
 __all__ = ["njit", "CACHE_DIR"]
 
 #: The modules with compiled functions (relative to the package).
-_SOURCES = ("compiled.py", "grasping/gjk.py", "grasping/sweep.py", "grasping/projection.py")
+_SOURCES = ("compiled.py", "grasping/gjk.py", "grasping/sweep.py", "grasping/projection.py", "closure_kernels.py")
 
 
 def _key() -> str:
