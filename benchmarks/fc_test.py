@@ -108,6 +108,9 @@ BASELINE = "ea184b7"  # the commit whose FC test the hot-path table compares aga
 # main just before the FC-test speed work of issue 12 (fewer numpy calls in condition (16),
 # status by value, solver options held by the program), the second reference
 BEFORE = "8c1e657"
+# main just before the preparation (frames, W fill, condition (16)'s sector test) was compiled
+# (drake_grasp/closure_kernels.py): the same LP and the same bits, in numpy
+PREP = "1ed7a63"
 
 
 def load_baseline(commit: str = BASELINE):
@@ -209,9 +212,10 @@ def headline_lines(cases, rounds, reps):
     """Issue 12's figure: one whole ``force_closure(..., validate=False)`` (n = 4, m = 8, program
     reused) with each code's default LP form and today's other form, all taking turns in every
     round so that they share the machine's load; median and 10th percentile over the rounds."""
-    codes = {"today": importlib.import_module("drake_grasp.closure"), BEFORE: load_baseline(BEFORE),
-             BASELINE: load_baseline(BASELINE)}
+    codes = {"today": importlib.import_module("drake_grasp.closure"), PREP: load_baseline(PREP),
+             BEFORE: load_baseline(BEFORE), BASELINE: load_baseline(BASELINE)}
     runs = {("today", "dual (default)"): {}, ("today", "primal"): {"form": "primal"},
+            (PREP, "dual (default)"): {}, (PREP, "primal"): {"form": "primal"},
             (BEFORE, "primal (its default)"): {}, (BASELINE, "primal (its default)"): {}}
     load_start = " ".join(_load())
     lines = ["## The FC test, n = 4, m = 8, program reused: each code's default side by side", "",
@@ -219,8 +223,9 @@ def headline_lines(cases, rounds, reps):
              f"codes take turns in each of {rounds} rounds of {reps} tests. Per test [µs]: the median over the",
              "rounds of the thread's CPU time (what the test costs, whatever else runs on the 2 cores), then the",
              "median and 10th percentile of the wall time. LOAD", "",
-             "| case | " + " | ".join(f"{code}, {form}" for code, form in runs) + f" | today's default / {BEFORE}'s (CPU) |",
-             "|---|" + "---|" * (len(runs) + 1)]
+             "| case | " + " | ".join(f"{code}, {form}" for code, form in runs)
+             + f" | today's default / {PREP}'s (CPU) | today's default / {BEFORE}'s (CPU) |",
+             "|---|" + "---|" * (len(runs) + 2)]
     for name, points, normals, mu in cases:
         times = {key: [] for key in runs}
         cpu = {key: [] for key in runs}
@@ -237,8 +242,10 @@ def headline_lines(cases, rounds, reps):
                 cpu[key].append((cpu_clock() - cpu_start) / reps)
         cells = [f"{us(np.median(cpu[key]))}; wall {us(np.median(v))} ({us(np.percentile(v, 10))})"
                  for key, v in times.items()]
-        ratio = np.median(cpu[("today", "dual (default)")]) / np.median(cpu[(BEFORE, "primal (its default)")])
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {ratio:.2f} |")
+        today = np.median(cpu[("today", "dual (default)")])
+        prep = today / np.median(cpu[(PREP, "dual (default)")])
+        ratio = today / np.median(cpu[(BEFORE, "primal (its default)")])
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {prep:.2f} | {ratio:.2f} |")
         print(lines[-1], flush=True)
     load = f"Load average {load_start} at the start, {' '.join(_load())} at the end."
     return [line.replace("LOAD", load) for line in lines] + [""]

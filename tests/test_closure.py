@@ -424,3 +424,104 @@ def test_bad_api_arguments_are_input_errors(kwargs, needle):
     with pytest.raises(InputError) as err:
         force_closure(args.pop("points"), args.pop("normals"), args.pop("mu"), args.pop("edges"))
     assert needle in str(err.value) and "\n" not in str(err.value)
+
+
+# The compiled preparation (closure_kernels) against the numpy code it replaced, to the bit
+
+
+def _bit_test_sets(rng, count, n_range, m_range=(4, 17)):
+    """Random contact sets with the awkward cases mixed in: rounded coordinates (equal
+    components, zeros, axis-aligned normals), repeated points (vanishing arms), large mu."""
+    for trial in range(count):
+        n, m = int(rng.integers(*n_range)), int(rng.integers(*m_range))
+        points, normals, mu, _ = random_grasp(rng, n)
+        mu *= float(rng.choice([0.3, 1.0, 3.0, 10.0]))
+        if trial % 4 == 1:
+            points, normals = np.round(points, 1), np.round(normals, 0) + 0.0
+            normals[np.all(normals == 0.0, axis=1)] = [0.0, 0.0, -1.0]
+        if trial % 7 == 3:
+            points[int(rng.integers(1, n))] = points[0]
+        yield points, normals, min(mu, 10.0), m, int(rng.integers(0, n))
+
+
+def test_compiled_fill_is_bit_identical_to_numpy():
+    from drake_grasp.closure_kernels import FILL_MAX
+
+    rng, lps, compiled = np.random.default_rng(20261215), {}, 0
+    for points, normals, mu, m, k in _bit_test_sets(rng, 3000, (3, FILL_MAX + 1)):
+        n = len(points)
+        lp = lps.get((n, m)) or lps.setdefault((n, m), ForceClosureLP(n, m))
+        F, skew = (a.copy() for a in lp._fill(points, normals, mu, k, "normal", None))
+        W = lp._W.copy()
+        F_ref, skew_ref = lp._fill_numpy(points, normals, k, None)
+        assert W.tobytes() == lp._W.tobytes()
+        assert F.tobytes() == F_ref.tobytes() and skew.tobytes() == skew_ref.tobytes()
+        compiled += 1
+    assert compiled == 3000
+
+
+def test_compiled_sector_test_decides_as_numpy_on_every_branch():
+    from closure_reference import structured_16_numpy
+    from drake_grasp.closure import TOL16, _structured_16
+    from drake_grasp.closure_kernels import structured_16
+
+    rng, lps, branches = np.random.default_rng(7), {}, {}
+    for points, normals, mu, m, k in _bit_test_sets(rng, 4000, (3, 19)):
+        n = len(points)
+        lp = lps.get((n, m)) or lps.setdefault((n, m), ForceClosureLP(n, m))
+        _, skew = lp._fill(points, normals, mu, k, "normal", None)
+        plan = lp._plan(k)
+        code = structured_16(lp._W, plan.others, TOL16, 3.0 * TOL16 * lp._bound ** 3, plan.extreme_pairs is not None)[0]
+        verdict = _structured_16(lp._W_flat, skew, plan, TOL16, lp._bound)
+        assert verdict is structured_16_numpy(lp._W_flat, skew, plan, TOL16, lp._bound)
+        branches[code, verdict] = branches.get((code, verdict), 0) + 1
+    # every path was taken: degenerate (-1), the fill-plane test (2) both ways, pointed sectors both ways
+    assert {(-1, None), (2, True), (2, False), (1, True), (0, False)} <= set(branches), branches
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_solve_gives_the_numpy_path_results_exactly(form):
+    from closure_reference import structured_16_numpy
+    from drake_grasp.closure import TOL16
+
+    rng, lps, seen = np.random.default_rng(11 if form == "dual" else 12), {}, set()
+    for points, normals, mu, m, k in _bit_test_sets(rng, 1500, (3, 19)):
+        n = len(points)
+        lp = lps.get((n, m)) or lps.setdefault((n, m), ForceClosureLP(n, m, form=form))
+        got = lp.solve(points, normals, mu, reduction_point=k)
+        F, skew = lp._fill_numpy(points, normals, k, None)  # the reference, in numpy, into the same program
+        ok = structured_16_numpy(lp._W_flat, skew, lp._plan(k), TOL16, lp._bound)
+        if ok is None:
+            ok = lp._condition_16(k, skew)  # the all-pairs fallback, unchanged numpy
+        if not ok:
+            assert (got.force_closure, got.failed, got.q_lp) == (False, "condition_16", math.inf)
+            seen.add("condition_16")
+            continue
+        want = lp._run_lp(k, F[k, 2], 0.0)
+        assert (got.force_closure, got.failed, got.lp_status) == (want.force_closure, want.failed, want.lp_status)
+        assert got.q_lp == want.q_lp or (math.isnan(got.q_lp) and math.isnan(want.q_lp))
+        assert (got.x is None) == (want.x is None)
+        if got.x is not None:
+            assert got.x.tobytes() == want.x.tobytes()
+        seen.add(got.failed or "fc")
+    assert seen == {"fc", "condition_16", "lp_infeasible"}
+
+
+def test_openblas_length_3_products_are_the_kernels_fma_chains():
+    """The assumption behind the bit identity: every numpy product the kernels replace."""
+    from drake_grasp.closure_kernels import _dot3
+
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        p, q = (int(x) for x in rng.integers(2, 40, size=2))
+        A, B = rng.normal(size=(p, 3)) * 10.0 ** rng.integers(-3, 3), rng.normal(size=(q, 3))
+        A[rng.random(A.shape) < 0.2] = 0.0
+        A[rng.random(A.shape) < 0.2] *= -0.0
+        chain = np.array([[_dot3(*a, *b) for b in B] for a in A])
+        assert (A @ B.T).tobytes() == chain.tobytes()  # gemm, B transposed (U @ E.T, U @ T.T)
+        assert (A @ np.ascontiguousarray(B.T)).tobytes() == chain.tobytes()  # gemm
+        C = np.resize(B, A.shape)
+        assert np.vecdot(A, C).tobytes() == np.array([_dot3(*a, *c) for a, c in zip(A, C)]).tobytes()
+        K = rng.normal(size=(q, 3, 3))
+        batched = np.array([[[_dot3(*a, *K[i][:, c]) for c in range(3)] for a in A] for i in range(q)])
+        assert np.matmul(A, K).tobytes() == batched.tobytes()  # np.matmul(E, K(E)), the fill's products
