@@ -374,19 +374,15 @@ def _structured_16(W_flat: np.ndarray, skew: np.ndarray, plan: _Plan16, tol: flo
     boundary: a half plane, or a vanishing arm) returns None: the caller then runs the
     all-pairs test.
     """
-    code, r = structured_16(W_flat.reshape(-1, plan.m, 6), plan.others, tol, 3.0 * tol * bound ** 3,
-                            plan.extreme_pairs is not None)
+    code, r, side, scale = structured_16(W_flat.reshape(-1, plan.m, 6), skew, plan.others, plan.arms, tol,
+                                         3.0 * tol * bound ** 3, plan.extreme_pairs is not None)
     if code == 2:  # contact others[r]'s torques fill the plane ⊥ d_r: one plane, u = d_r
-        T = W_flat[plan.torques].reshape(-1, 3)
-        u = skew[plan.arms[plan.others[r]]]
-        p = (T @ u).tolist()
-        side = min(max(p), -min(p))  # the less-occupied side of the plane
-        norm = math.hypot(*u.tolist())
+        norm = math.hypot(*skew[plan.arms[plan.others[r]]].tolist())
         if side > norm * (tol * bound):
             return True
         if not side > 0.0:
             return False
-        return side > norm * (tol * float(np.abs(T).max()))
+        return side > norm * (tol * scale)
     return None if code < 0 else code == 1
 
 

@@ -13,7 +13,8 @@ without ``fastmath``, not used). Every product of two small matrices that numpy 
 OpenBLAS (``np.matmul``, ``@``, ``np.vecdot``: gemm, gemv, ddot) has an inner dimension of 3
 and OpenBLAS computes it as a chain of fused multiply-adds from +0.0,
 ``fma(a2, b2, fma(a1, b1, fma(a0, b0, +0)))`` (:func:`_dot3`), which fma rounds once on every
-machine. The arms' skew rows (``points @ arm_map``) and the bounding torques' skew rows
+machine, but for a matrix by a vector (``T @ u``, dgemv), ``+0 + fma(a2, b2, fma(a0, b0, a1 b1))``
+(:func:`_gemv3`). The arms' skew rows (``points @ arm_map``) and the bounding torques' skew rows
 (``E @ _SKEW_MAP``) are sums of at most two nonzero exact products (entries ±1, 0) and +0.0:
 ``+0 + s_a x_a + s_b x_b`` in the order of the flat index, written out (:func:`_arm`). Maxima,
 minima and comparisons are the same in any order; Python's ``math.hypot`` of three numbers
@@ -50,6 +51,13 @@ def _fma(typingctx, a, b, c):
 def _dot3(a0, a1, a2, b0, b1, b2):
     """OpenBLAS's dot of length 3 (gemm, gemv, ddot): fma chain from +0.0."""
     return _fma(a2, b2, _fma(a1, b1, _fma(a0, b0, 0.0)))
+
+
+@njit(inline="always")
+def _gemv3(a0, a1, a2, b0, b1, b2):
+    """A row of OpenBLAS's ``A @ x`` for (p, 3) A, p >= 2 (its dgemv_t tail for 3 columns,
+    y = +0 + (a0 x0 + a1 x1 + a2 x2) as GCC contracts it): +0 + fma(a2, b2, fma(a0, b0, a1 b1))."""
+    return 0.0 + _fma(a2, b2, _fma(a0, b0, a1 * b1))
 
 
 @njit(inline="always")
@@ -133,11 +141,12 @@ def fill_small(points, normals, k, template, F, skew, G, W):
 
 
 @njit
-def structured_16(W, others, tol, bound3, pointed):
+def structured_16(W, skew, others, arms, tol, bound3, pointed):
     """``closure._structured_16`` up to the fill-plane branch's norm (see there).
 
     Args:
         W: (n, m, 6) the LP's columns.
+        skew: (9n,) the arms' skew rows; arms: (n, 3) where d_i sits in them.
         others: (c,) the contacts other than k.
         tol: the relative margin.
         bound3: 3 tol bound³ (bound: the bound on the torque components, ``_fill``), as Python
@@ -145,10 +154,10 @@ def structured_16(W, others, tol, bound3, pointed):
         pointed: whether all-pointed sectors are tested here (``_Plan16.extreme_pairs``).
 
     Returns:
-        (code, r): code 1 = True, 0 = False, -1 = None (a degenerate sector, or too many
-        candidates: the caller's fallback), 2 = contact others[r]'s torques fill the plane ⊥ d_r
-        (the caller tests that one plane: its ``T @ u`` is OpenBLAS's gemv, whose rounding is
-        not a plain fma chain, and ``math.hypot`` is CPython's).
+        (code, r, side, scale): code 1 = True, 0 = False, -1 = None (a degenerate sector, or
+        too many candidates: the caller's fallback), 2 = contact others[r]'s torques fill the
+        plane ⊥ d_r and the others lie by ``side`` on its less-occupied side, scale = max |t_kc|
+        (the caller finishes with |d_r| by ``math.hypot``, CPython's rounding).
     """
     c = others.shape[0]
     m = W.shape[1]
@@ -182,15 +191,22 @@ def structured_16(W, others, tol, bound3, pointed):
             bottom = lo
     eps = 1e-12 * max(top, -bottom)
     if not eps > 0.0:
-        return -1, 0
+        return -1, 0, 0.0, 0.0
     for a in range(c):
         lo, hi = low[a], high[a]
-        if lo > eps or hi < -eps:  # contact a's torques fill the plane ⊥ d_a: the caller's test
-            return 2, a
+        if lo > eps or hi < -eps:  # contact a's torques fill the plane ⊥ d_a: one plane, u = d_a
+            i = others[a]
+            u0, u1, u2 = skew[arms[i, 0]], skew[arms[i, 1]], skew[arms[i, 2]]
+            pmax, pmin, scale = -np.inf, np.inf, 0.0
+            for r in range(N):
+                p = _gemv3(T[r, 0], T[r, 1], T[r, 2], u0, u1, u2)
+                pmax, pmin = max(pmax, p), min(pmin, p)
+                scale = max(scale, abs(T[r, 0]), abs(T[r, 1]), abs(T[r, 2]))
+            return 2, a, min(pmax, -pmin), scale
         if not (lo < -eps and hi > eps):
-            return -1, 0
+            return -1, 0, 0.0, 0.0
     if not pointed:
-        return -1, 0
+        return -1, 0, 0.0, 0.0
     # every sector pointed: its two bounding edges are where the faces' signs change
     count = 2 * c
     E = np.empty((count, 3))
@@ -199,11 +215,11 @@ def structured_16(W, others, tol, bound3, pointed):
         prev = r - r % m + (r - 1) % m
         if (h[r] > 0.0) != (h[prev] > 0.0):
             if found == count:
-                return -1, 0
+                return -1, 0, 0.0, 0.0
             E[found, 0], E[found, 1], E[found, 2] = T[r, 0], T[r, 1], T[r, 2]
             found += 1
     if found != count:
-        return -1, 0
+        return -1, 0, 0.0, 0.0
     # u = e_a × e_b for a != b (both orders: both signs) as np.matmul(E, K(E)): row b of E @ K(e_a)
     P = count * (count - 1)
     U = np.empty((P, 3))
@@ -230,7 +246,7 @@ def structured_16(W, others, tol, bound3, pointed):
             reach = max(reach, _dot3(U[q, 0], U[q, 1], U[q, 2], E[b, 0], E[b, 1], E[b, 2]))
         least = min(least, reach)
     if least > bound3:
-        return 1, 0
+        return 1, 0, 0.0, 0.0
     scale = 0.0
     for r in range(N):
         scale = max(scale, abs(T[r, 0]), abs(T[r, 1]), abs(T[r, 2]))
@@ -246,5 +262,5 @@ def structured_16(W, others, tol, bound3, pointed):
         for r in range(N):
             reach = max(reach, _dot3(U[q, 0], U[q, 1], U[q, 2], T[r, 0], T[r, 1], T[r, 2]))
         if reach <= norm * margin:
-            return 0, 0
-    return (1 if kept else 0), 0
+            return 0, 0, 0.0, 0.0
+    return (1 if kept else 0), 0, 0.0, 0.0

@@ -471,7 +471,13 @@ def test_compiled_sector_test_decides_as_numpy_on_every_branch():
         lp = lps.get((n, m)) or lps.setdefault((n, m), ForceClosureLP(n, m))
         _, skew = lp._fill(points, normals, mu, k, "normal", None)
         plan = lp._plan(k)
-        code = structured_16(lp._W, plan.others, TOL16, 3.0 * TOL16 * lp._bound ** 3, plan.extreme_pairs is not None)[0]
+        code, r, side, scale = structured_16(lp._W, skew, plan.others, plan.arms, TOL16, 3.0 * TOL16 * lp._bound ** 3,
+                                             plan.extreme_pairs is not None)
+        if code == 2:  # the one plane's side and the torques' scale, as numpy computed them
+            T = lp._W_flat[plan.torques].reshape(-1, 3)
+            p = (T @ skew[plan.arms[plan.others[r]]]).tolist()
+            assert (side, scale) == (min(max(p), -min(p)), float(np.abs(T).max()))
+            assert np.float64(side).tobytes() == np.float64(min(max(p), -min(p))).tobytes()
         verdict = _structured_16(lp._W_flat, skew, plan, TOL16, lp._bound)
         assert verdict is structured_16_numpy(lp._W_flat, skew, plan, TOL16, lp._bound)
         branches[code, verdict] = branches.get((code, verdict), 0) + 1
@@ -509,7 +515,7 @@ def test_solve_gives_the_numpy_path_results_exactly(form):
 
 def test_openblas_length_3_products_are_the_kernels_fma_chains():
     """The assumption behind the bit identity: every numpy product the kernels replace."""
-    from drake_grasp.closure_kernels import _dot3
+    from drake_grasp.closure_kernels import _dot3, _gemv3
 
     rng = np.random.default_rng(3)
     for _ in range(60):
@@ -520,6 +526,7 @@ def test_openblas_length_3_products_are_the_kernels_fma_chains():
         chain = np.array([[_dot3(*a, *b) for b in B] for a in A])
         assert (A @ B.T).tobytes() == chain.tobytes()  # gemm, B transposed (U @ E.T, U @ T.T)
         assert (A @ np.ascontiguousarray(B.T)).tobytes() == chain.tobytes()  # gemm
+        assert (A @ B[0]).tobytes() == np.array([_gemv3(*a, *B[0]) for a in A]).tobytes()  # gemv (T @ u)
         C = np.resize(B, A.shape)
         assert np.vecdot(A, C).tobytes() == np.array([_dot3(*a, *c) for a, c in zip(A, C)]).tobytes()
         K = rng.normal(size=(q, 3, 3))
