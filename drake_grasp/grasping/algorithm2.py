@@ -50,6 +50,10 @@ __all__ = ["GraspSimulator"]
 
 log = logging.getLogger("drake_grasp")
 
+#: Four contacts (points [m], inward normals) the set-up runs the FC test on once.
+_WARM_UP = (np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]),
+            np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]))
+
 
 class GraspSimulator:
     """Algorithm 2 on one :class:`~drake_grasp.scene.GraspScene`, for the scene's hand.
@@ -126,6 +130,9 @@ class GraspSimulator:
         self.closer = Closer(self)
         self.driven_links = self.closer.driven_links
         self._pos = np.zeros(hand.num_positions)
+        # the FC test's compiled preparation: compiled (or loaded from numba's cache) now, at
+        # set-up, not in the search's first test
+        self._force_closure(0.01 * _WARM_UP[0], _WARM_UP[1])
         log.debug("GraspSimulator on %r with hand %r: rho_h %.4f m (reach %.4f m), %d chains, "
                   "%d self-collision pairs", obj.name, hand.desc.name, self.rho_h, self.reach,
                   len(self.closer.chains), len(self.engine.self_pairs))
