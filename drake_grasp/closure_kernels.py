@@ -26,25 +26,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
-from numba.extending import intrinsic
 
-from drake_grasp.compiled import njit
+from drake_grasp.compiled import fma as _fma, njit
 
 __all__ = ["fill_small", "structured_16", "FILL_MAX"]
 
 FILL_MAX = 12  #: up to this many contacts (contacts._PY_FRAMES_MAX: the frames' plain-Python formulas)
 
 
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """a * b + c rounded once (LLVM's llvm.fma)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        return builder.fma(*args)
-
-    return sig, codegen
 
 
 @njit(inline="always")

@@ -22,10 +22,11 @@ import os
 import pathlib
 
 import numba
+import numba.extending
 
 from drake_grasp.objects import default_cache_dir
 
-__all__ = ["njit", "CACHE_DIR"]
+__all__ = ["njit", "fma", "CACHE_DIR"]
 
 #: The modules with compiled functions (relative to the package).
 _SOURCES = ("compiled.py", "grasping/gjk.py", "grasping/sweep.py", "grasping/projection.py", "closure_kernels.py")
@@ -52,3 +53,15 @@ def njit(*args, **kwargs):
     kwargs.setdefault("cache", True)
     kwargs.setdefault("nogil", True)
     return numba.njit(*args, **kwargs)
+
+
+@numba.extending.intrinsic
+def fma(typingctx, a, b, c):
+    """a * b + c rounded once (LLVM's llvm.fma: the hardware instruction, or libm's fma), for the
+    kernels that reproduce OpenBLAS's fused dot products bit for bit."""
+    sig = numba.types.float64(numba.types.float64, numba.types.float64, numba.types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return sig, codegen

@@ -47,10 +47,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
-from numba.extending import intrinsic
 
-from drake_grasp.compiled import njit
+from drake_grasp.compiled import fma as _fma, njit
 
 __all__ = ["MeshTables", "PieceTables", "project_points", "read_kernel", "closest_points", "SMALL_PIECE",
            "ON_FACE", "COPLANAR", "SAME_POINT", "UNDEFINED"]
@@ -65,15 +63,6 @@ SMALL_PIECE = 32  #: faces: up to this many, a piece's 1° table is precomputed
 _A, _B, _C, _N, _OFF, _LO, _HI, _TRI_COLS = 0, 3, 6, 9, 12, 13, 16, 19
 
 
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """a * b + c rounded once (LLVM's llvm.fma: the hardware instruction, or libm's fma)."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        return builder.fma(*args)
-
-    return sig, codegen
 
 
 @njit(inline="always")

@@ -54,6 +54,25 @@ _EXACT = (Box, Convex, Mesh, Sphere, Capsule)
 CANDIDATE_MARGIN = 1e-5
 
 
+def _pack(sets) -> tuple:
+    """Vertex sets [(V (k, 3), pad)] flat for the kernel: (vertices, starts, counts, pads, the
+    centres (n, 3) and radii of balls containing each padded set)."""
+    verts, start, count, pad, centre, radius = [], [], [], [], [], []
+    n = 0
+    for V, p in sets:
+        c = 0.5 * (V.min(axis=0) + V.max(axis=0))
+        verts.append(V)
+        start.append(n)
+        count.append(len(V))
+        n += len(V)
+        pad.append(p)
+        centre.append(c)
+        radius.append(float(np.linalg.norm(V - c, axis=1).max()) + p)
+    return (np.ascontiguousarray(np.vstack(verts), dtype=float), np.array(start, dtype=np.int64),
+            np.array(count, dtype=np.int64), np.array(pad, dtype=float),
+            np.array(centre, dtype=float).reshape(len(sets), 3), np.array(radius, dtype=float))
+
+
 def _graphs(vertex_sets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The hull graphs of vertex sets, flat: (starts, neighbours, (n, 4) [start offset, length,
     neighbour offset, length]); a set without a graph has lengths 0 (scanned)."""
@@ -138,9 +157,8 @@ class Sweep:
                     np.array(X_MB, dtype=float).reshape(nb, 4, 4), np.array(axis, dtype=float).reshape(nb, 3))
         # ---- hand geometries: vertices in their body's frame, padding, bounding sphere
         G = len(engine.geoms)
-        verts, start, count, pad, gbody, centre, radius, gexact = [], [], [], [], [], [], [], []
+        sets, gbody, gexact = [], [], []
         driven = closer.driven_links
-        n = 0
         for h, gid in enumerate(engine.geoms):
             link = engine.link_names[engine.link_of[h]]
             shape = inspector.GetShape(gid)
@@ -149,44 +167,22 @@ class Sweep:
             if link in driven and not gexact[-1]:
                 self.unsupported = f"link {link} has a {type(shape).__name__} collision shape"
                 return
-            X_BG = inspector.GetPoseInFrame(gid)
-            V = X_BG.multiply(np.asarray(pts, dtype=float).T).T
-            c = 0.5 * (V.min(axis=0) + V.max(axis=0))
-            verts.append(V)
-            start.append(n)
-            count.append(len(V))
-            n += len(V)
-            pad.append(float(p))
+            sets.append((inspector.GetPoseInFrame(gid).multiply(np.asarray(pts, dtype=float).T).T, float(p)))
             gbody.append(body_index.get(link, -1) + 1)  # row of _fk's output
-            centre.append(c)
-            radius.append(float(np.linalg.norm(V - c, axis=1).max()) + float(p))
-        self._geoms = (np.ascontiguousarray(np.vstack(verts), dtype=float), np.array(start, dtype=np.int64),
-                       np.array(count, dtype=np.int64), np.array(pad, dtype=float),
-                       np.array(gbody, dtype=np.int64), np.array(centre, dtype=float).reshape(G, 3),
-                       np.array(radius, dtype=float))
+        verts, start, count, pad, centre, radius = _pack(sets)
+        self._geoms = (verts, start, count, pad, np.array(gbody, dtype=np.int64), centre, radius)
         # ---- the object's and the environment's pieces, in the world frame
         query = scene.query_object()
-        verts, start, count, pad, centre, radius = [], [], [], [], [], []
-        n = 0
+        sets = []
         for gid in engine.fixed_ids:
             shape = inspector.GetShape(gid)
             if not isinstance(shape, _EXACT):
                 self.unsupported = f"a piece of the scene is a {type(shape).__name__}"
                 return
             pts, p = shape_points(shape)
-            V = query.GetPoseInWorld(gid).multiply(np.asarray(pts, dtype=float).T).T
-            c = 0.5 * (V.min(axis=0) + V.max(axis=0))
-            verts.append(V)
-            start.append(n)
-            count.append(len(V))
-            n += len(V)
-            pad.append(float(p))
-            centre.append(c)
-            radius.append(float(np.linalg.norm(V - c, axis=1).max()) + float(p))
+            sets.append((query.GetPoseInWorld(gid).multiply(np.asarray(pts, dtype=float).T).T, float(p)))
         P = len(engine.fixed_ids)
-        self._pieces = (np.ascontiguousarray(np.vstack(verts), dtype=float), np.array(start, dtype=np.int64),
-                        np.array(count, dtype=np.int64), np.array(pad, dtype=float),
-                        np.array(centre, dtype=float).reshape(P, 3), np.array(radius, dtype=float))
+        self._pieces = _pack(sets)
         # ---- hull graphs of the large vertex sets (their support points climbed, gjk.hull_graph);
         # None when there are none, which compiles the kernel without them (a cheaper scan path)
         self._graphs = _graphs([self._geoms[0][s:s + n] for s, n in zip(self._geoms[1], self._geoms[2])]) + \
