@@ -52,7 +52,7 @@ import pathlib
 
 import numpy as np
 
-from drake_grasp.grasping.sweep import CANDIDATE_MARGIN
+from drake_grasp.grasping.sweep import CANDIDATE_MARGIN, Sweep
 from drake_grasp.grasping.types import ClosedHand
 
 __all__ = ["Closer", "ChainState"]
@@ -157,9 +157,6 @@ class Closer:
         self._active, self._active_key, self._hand_candidates = None, None, []
         self._joint_slots = hand.joint_slots
         if sim.config.sweep == "compiled":
-            from drake_grasp.grasping.sweep import Sweep
-
-            hand._ensure()
             sweep = Sweep(self, penetration=_PENETRATION, slack=_SLACK, bolder=_BOLDER)
             if sweep.unsupported:
                 log.info("hand %r: closing on SceneGraph queries (%s: not representable in the compiled "
@@ -619,13 +616,10 @@ class Closer:
             key = tuple(s_pre.tolist())
             if self._active_key != key:  # this preshape's checked hand pairs (DistanceEngine.open_hand)
                 active, unsure = self.sweep.open_pairs(q0, X_WP)
-                pair = sim.query_all.ComputeSignedDistancePairClosestPoints  # the open hand
-                for i in unsure:
-                    a, b = engine.self_pairs[i]
-                    try:
-                        active[i] = pair(engine.geoms[a], engine.geoms[b]).distance >= -1e-6
-                    except RuntimeError:  # FCL's GJK on overlapping boxes
-                        active[i] = False
+                if unsure:  # shapes the loop does not represent: SceneGraph at the open hand
+                    engine.use(sim.query_all)
+                    for i in unsure:
+                        active[i] = not engine.overlapping(i)
                 self._active, self._active_key = active, key
             active = self._active
         stop_tol = cfg.approach_tolerance

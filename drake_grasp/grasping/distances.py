@@ -44,7 +44,7 @@ __all__ = ["DistanceEngine", "sphere_sweep"]
 #: After this many pair queries for one geometry, its bounds are tightened by sphere gaps.
 _REFRESH = 2
 #: [m] a hand pair this deep in the open hand is left out of that closing.
-_OVERLAP = 1e-6
+OPEN_OVERLAP = 1e-6
 
 
 def sphere_sweep(c: np.ndarray, rc: np.ndarray, z: np.ndarray, C: np.ndarray, R: np.ndarray
@@ -229,21 +229,25 @@ class DistanceEngine:
             self._pair_off = self._open_cache[1]
             return
         off = set(self.never)
-        pair = self._pair
         for i, (a, b) in enumerate(self.self_pairs):
             if i in off:
                 continue
             if not self._may_meet(a, b, regions):
                 off.add(i)
             elif self.pair_key[i] < 0.0:
-                try:
-                    overlap = pair(self.geoms[a], self.geoms[b]).distance < -_OVERLAP
-                except RuntimeError:  # FCL's GJK on overlapping boxes
-                    overlap = True
-                if overlap:
+                if self.overlapping(i):
                     off.add(i)
         self._pair_off = off
         self._open_cache = (preshape_key, off)
+
+    def overlapping(self, i: int) -> bool:
+        """Whether hand pair i interpenetrates by more than OPEN_OVERLAP (SceneGraph's distance at
+        the current query's poses; FCL's GJK failing on overlapping boxes counts as yes)."""
+        a, b = self.self_pairs[i]
+        try:
+            return self._pair(self.geoms[a], self.geoms[b]).distance < -OPEN_OVERLAP
+        except RuntimeError:
+            return True
 
     def _regions(self) -> dict:
         """link index -> (o_W, a_W, R, slab) of the region the link sweeps (HandKinematics.swept)

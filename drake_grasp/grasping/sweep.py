@@ -39,6 +39,7 @@ from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, WeldJoint
 
 from drake_grasp.compiled import njit
 from drake_grasp.grasping.gjk import WARM_START_SIZE, gjk_distance_graph, gjk_distance_warm, hull_graph
+from drake_grasp.grasping.distances import OPEN_OVERLAP
 from drake_grasp.hands.shapes import shape_points
 
 __all__ = ["Sweep", "REASONS"]
@@ -369,7 +370,7 @@ class Sweep:
         pa, pbb, gexact = self._partners[9:12]
         _open_pairs(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(X_WP, dtype=float), *self._fk,
                     self._geoms[0], self._geoms[1], self._geoms[2], self._geoms[3], self._geoms[4], *self._regions,
-                    pa, pbb, gexact, self._never, self._warm_pair, active, unsure)
+                    pa, pbb, gexact, self._never, self._warm_pair, OPEN_OVERLAP, active, unsure)
         return active, np.flatnonzero(unsure).tolist()
 
     def close(self, q0, X_WP, stop_tol: float, aim: float, candidate_tol: float, max_steps: int,
@@ -610,11 +611,7 @@ def _chain_gaps(l0, nl, inmode, gaps, certs, Rb, pb, cl_gstart, cl_gcount, cl_ge
                         tmax = max(tmax, tv_)
                     if max(tmin - gpad[k] - s_hi[h], s_lo[h] - tmax - gpad[k]) - slab_margin > 0.0:
                         continue
-                # h's points in k's body frame: X_kh = X_Wk⁻¹ X_Wh
-                for a in range(3):
-                    for b in range(3):
-                        Rr[a, b] = Rk[0, a] * R[0, b] + Rk[1, a] * R[1, b] + Rk[2, a] * R[2, b]
-                    pr[a] = Rk[0, a] * (p[0] - pk[0]) + Rk[1, a] * (p[1] - pk[1]) + Rk[2, a] * (p[2] - pk[2])
+                _relative(R, p, Rk, pk, Rr, pr)  # h's points in k's body frame
                 Bk = gverts[gstart[k]:gstart[k] + gcount[k]]
                 if gg_s is None:  # no large hull in this scene: every support scanned
                     v = gjk_distance_warm(A, Rr, pr, Bk, warm_pair[h_pair[e]])
@@ -980,10 +977,7 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
                 pk = pb[gbody[k]]
                 Rr = np.empty((3, 3))
                 pr = np.empty(3)
-                for a in range(3):
-                    for b in range(3):
-                        Rr[a, b] = Rk[0, a] * R[0, b] + Rk[1, a] * R[1, b] + Rk[2, a] * R[2, b]
-                    pr[a] = Rk[0, a] * (p[0] - pk[0]) + Rk[1, a] * (p[1] - pk[1]) + Rk[2, a] * (p[2] - pk[2])
+                _relative(R, p, Rk, pk, Rr, pr)
                 Ah = gverts[gstart[h]:gstart[h] + gcount[h]]
                 Bk = gverts[gstart[k]:gstart[k] + gcount[k]]
                 if gg_s is None:  # no large hull in this scene: every support scanned
@@ -1006,8 +1000,17 @@ def _close(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, 
 
 
 @njit
+def _relative(R1, p1, R2, p2, R_out, p_out):
+    """The pose of body 1 in body 2's frame, X_21 = X_W2⁻¹ X_W1, from both world poses."""
+    for a in range(3):
+        for b in range(3):
+            R_out[a, b] = R2[0, a] * R1[0, b] + R2[1, a] * R1[1, b] + R2[2, a] * R1[2, b]
+        p_out[a] = R2[0, a] * (p1[0] - p2[0]) + R2[1, a] * (p1[1] - p2[1]) + R2[2, a] * (p1[2] - p2[2])
+
+
+@njit
 def _open_pairs(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gcount, gpad, gbody, r_i, r_f, pa, pbb,
-                gexact, never, warm_pair, active, unsure):
+                gexact, never, warm_pair, overlap, active, unsure):
     """Sweep.open_pairs (DistanceEngine.open_hand and _may_meet, compiled)."""
     nb = parent.shape[0]
     Rb = np.empty((nb + 1, 3, 3))
@@ -1056,13 +1059,10 @@ def _open_pairs(q, X_WP, parent, kind, qi, X_PF, X_MB, axis, gverts, gstart, gco
             continue
         R1, p1 = Rb[gbody[g1]], pb[gbody[g1]]
         R2, p2 = Rb[gbody[g2]], pb[gbody[g2]]
-        for x in range(3):
-            for y in range(3):
-                Rr[x, y] = R2[0, x] * R1[0, y] + R2[1, x] * R1[1, y] + R2[2, x] * R1[2, y]
-            pr[x] = R2[0, x] * (p1[0] - p2[0]) + R2[1, x] * (p1[1] - p2[1]) + R2[2, x] * (p1[2] - p2[2])
+        _relative(R1, p1, R2, p2, Rr, pr)
         d = gjk_distance_warm(gverts[gstart[g1]:gstart[g1] + gcount[g1]], Rr, pr,
                               gverts[gstart[g2]:gstart[g2] + gcount[g2]], warm_pair[i]) - gpad[g1] - gpad[g2]
-        if d < -1e-6:
+        if d < -overlap:
             active[i] = False
 
 
